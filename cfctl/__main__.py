@@ -1,0 +1,3 @@
+from cfctl.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,26 @@
+"""One base exception for the project, with the specific kinds the CLI maps onto exit codes."""
+
+from __future__ import annotations
+
+
+class CfctlError(Exception):
+    """Base class of every error cfctl raises on purpose."""
+
+
+class InputError(CfctlError):
+    """Bad user input (file, field, reason). The CLI exits 2."""
+
+    def __init__(self, source: str, field: str, reason: str):
+        self.source = source
+        self.field = field
+        self.reason = reason
+        where = f"{source}: {field}" if field else source
+        super().__init__(f"{where}: {reason}")
+
+
+class LinkError(CfctlError):
+    """The link to the Crazyflie failed (cannot connect, lost, timed out)."""
+
+
+class SafetyAbort(CfctlError):
+    """A safety rule stopped the flight (geofence, tilt, battery, link loss). The CLI exits 1."""

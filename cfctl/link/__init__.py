@@ -1,0 +1,50 @@
+"""Links to a Crazyflie: the `Link` protocol, SI value types, and `open_link(uri)`.
+
+Backends are chosen by URI scheme, like cflib's drivers: ``sitl://`` is the in-process,
+lock-step simulator (:mod:`sitl.link`); ``radio://``, ``usb://`` and ``udp://`` go through cflib
+(:mod:`cfctl.link.cflib_link`).
+"""
+
+from __future__ import annotations
+
+import os
+
+from cfctl.errors import InputError
+from cfctl.link.base import (
+    AttitudeCommand,
+    FullStateSetpoint,
+    Link,
+    LinkHealth,
+    State,
+)
+
+DEFAULT_URI = "sitl://"
+
+__all__ = [
+    "AttitudeCommand", "FullStateSetpoint", "Link", "LinkHealth", "State", "DEFAULT_URI",
+    "default_uri", "open_link",
+]
+
+
+def default_uri() -> str:
+    """The URI used when none is given: ``$CFCTL_URI`` or ``sitl://``."""
+    return os.environ.get("CFCTL_URI") or DEFAULT_URI
+
+
+def open_link(uri: str | None = None, **options) -> Link:
+    """Connect to the Crazyflie at ``uri`` and return a ready `Link`.
+
+    ``options`` go to the backend (e.g. ``connect_timeout_s`` for cflib links,
+    ``onboard_controller`` for the SITL).
+    """
+    uri = uri or default_uri()
+    scheme = uri.split("://", 1)[0] if "://" in uri else ""
+    if scheme == "sitl":
+        from sitl.link import SitlLink
+
+        return SitlLink(uri, **options)
+    if scheme in ("radio", "usb", "udp"):
+        from cfctl.link.cflib_link import CflibLink
+
+        return CflibLink(uri, **options)
+    raise InputError("--uri", uri, "unknown scheme; use sitl://, udp://HOST:PORT, radio://… or usb://…")

@@ -1,0 +1,68 @@
+"""Setpoints and commands sent through cflib's own encoders, shared by every backend.
+
+`CommandSender` turns the SI `Link` calls into calls on a cflib ``Crazyflie``'s ``commander``,
+``high_level_commander`` and ``supervisor``. The radio backend hands it a real ``Crazyflie``; the
+SITL hands it a loopback object whose ``send_packet`` feeds the emulated firmware. Either way the
+bytes on the wire are cflib's, and every unit conversion is the one in :mod:`cfctl.units`.
+"""
+
+from __future__ import annotations
+
+from cfctl import units
+from cfctl.link.base import AttitudeCommand, FullStateSetpoint
+
+
+class CommandSender:
+    """Encode SI commands with cflib's packers and send them over ``cf``."""
+
+    def __init__(self, cf, thrust_map: units.ThrustMap = units.DEFAULT_THRUST_MAP):
+        self._cf = cf
+        self.thrust_map = thrust_map
+        self.packets_sent = 0
+
+    def send_attitude(self, cmd: AttitudeCommand) -> None:
+        a = units.rpyt_from_si(cmd.roll_rad, cmd.pitch_rad, cmd.yawrate_radps, cmd.thrust_n,
+                               self.thrust_map)
+        self._cf.commander.send_setpoint(a.roll_deg, a.pitch_deg, a.yawrate_deg, a.thrust)
+        self.packets_sent += 1
+
+    def send_full_state(self, sp: FullStateSetpoint) -> None:
+        # cflib scales the three rates by 1000 into int16 millirad/s: the arguments are rad/s.
+        self._cf.commander.send_full_state_setpoint(
+            (sp.x_m, sp.y_m, sp.z_m), (sp.vx_mps, sp.vy_mps, sp.vz_mps),
+            (sp.ax_mps2, sp.ay_mps2, sp.az_mps2), units.yaw_quaternion(sp.yaw_rad),
+            0.0, 0.0, sp.yawrate_radps)
+        self.packets_sent += 1
+
+    def send_position(self, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> None:
+        self._cf.commander.send_position_setpoint(x_m, y_m, z_m, units.deg(yaw_rad))
+        self.packets_sent += 1
+
+    def send_stop(self) -> None:
+        self._cf.commander.send_stop_setpoint()
+        self.packets_sent += 1
+
+    def notify_setpoint_stop(self) -> None:
+        self._cf.commander.send_notify_setpoint_stop()
+        self.packets_sent += 1
+
+    def takeoff(self, height_m: float, duration_s: float) -> None:
+        self._cf.high_level_commander.takeoff(height_m, duration_s)
+
+    def land(self, height_m: float, duration_s: float) -> None:
+        self._cf.high_level_commander.land(height_m, duration_s)
+
+    def go_to(self, x_m: float, y_m: float, z_m: float, yaw_rad: float, duration_s: float) -> None:
+        self._cf.high_level_commander.go_to(x_m, y_m, z_m, yaw_rad, duration_s)
+
+    def hl_stop(self) -> None:
+        self._cf.high_level_commander.stop()
+
+    def arm(self, armed: bool = True) -> None:
+        self._cf.supervisor.send_arming_request(armed)
+
+    def emergency_stop(self) -> None:
+        self._cf.supervisor.send_emergency_stop()
+
+    def kick_emergency_watchdog(self) -> None:
+        self._cf.supervisor.send_emergency_stop_watchdog()

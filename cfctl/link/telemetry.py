@@ -1,0 +1,98 @@
+"""What the ground station logs from the Crazyflie, and how firmware values become a `State`.
+
+Both backends request exactly these log blocks by their firmware names and types and hand the
+decoded values (firmware units) to :func:`state_from_log`, so a SITL flight and a radio flight go
+through the same conversion.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+from cfctl import units
+from cfctl.link.base import State
+
+LOG_TYPE_SIZES = {
+    "uint8_t": 1, "uint16_t": 2, "uint32_t": 4, "int8_t": 1, "int16_t": 2, "int32_t": 4,
+    "float": 4, "FP16": 2,
+}
+"""Bytes per value for cflib's log type names."""
+
+LOG_BLOCK_MAX_BYTES = 26
+"""A log block's data must fit a 30-byte CRTP payload minus block id and 24-bit timestamp."""
+
+
+@dataclass(frozen=True)
+class LogBlock:
+    """One log block: a name, a period and (variable, cflib type name) pairs."""
+
+    name: str
+    period_ms: int
+    variables: tuple[tuple[str, str], ...]
+
+    @property
+    def size_bytes(self) -> int:
+        return sum(LOG_TYPE_SIZES[t] for _, t in self.variables)
+
+
+TELEMETRY_BLOCKS: tuple[LogBlock, ...] = (
+    LogBlock("pose", 10, (
+        ("stateEstimate.x", "float"), ("stateEstimate.y", "float"), ("stateEstimate.z", "float"),
+        ("stateEstimate.vx", "float"), ("stateEstimate.vy", "float"), ("stateEstimate.vz", "float"),
+    )),
+    LogBlock("attitude", 10, (
+        ("stateEstimate.roll", "float"), ("stateEstimate.pitch", "float"),
+        ("stateEstimate.yaw", "float"),
+        ("gyro.x", "float"), ("gyro.y", "float"), ("gyro.z", "float"),
+    )),
+    LogBlock("status", 100, (
+        ("pm.vbat", "float"), ("supervisor.info", "uint16_t"),
+        ("motor.m1", "uint16_t"), ("motor.m2", "uint16_t"),
+        ("motor.m3", "uint16_t"), ("motor.m4", "uint16_t"),
+    )),
+)
+
+
+def check_radio_budget(blocks: tuple[LogBlock, ...] = TELEMETRY_BLOCKS) -> None:
+    """Raise ``ValueError`` naming the block if any block exceeds the radio's limits."""
+    if len(blocks) > 16:
+        raise ValueError(f"{len(blocks)} log blocks requested; the firmware holds at most 16")
+    total_vars = sum(len(b.variables) for b in blocks)
+    if total_vars > 128:
+        raise ValueError(f"{total_vars} log variables requested; the firmware holds at most 128")
+    for b in blocks:
+        if b.size_bytes > LOG_BLOCK_MAX_BYTES:
+            raise ValueError(
+                f"log block '{b.name}' needs {b.size_bytes} bytes; a block carries at most "
+                f"{LOG_BLOCK_MAX_BYTES}")
+        if not 10 <= b.period_ms <= 2540 or b.period_ms % 10:
+            raise ValueError(
+                f"log block '{b.name}' period {b.period_ms} ms: cflib sends periods in 10 ms "
+                "steps from 10 to 2540 ms")
+
+
+def state_from_log(values: Mapping[str, float], t_s: float) -> State:
+    """Decoded firmware log values (firmware names and units) → `State` in SI.
+
+    ``stateEstimate.pitch`` is published with the legacy inverted sign; ``gyro.*`` is a
+    right-handed body rate in deg/s.
+    """
+    return State(
+        t_s=t_s,
+        x_m=float(values["stateEstimate.x"]),
+        y_m=float(values["stateEstimate.y"]),
+        z_m=float(values["stateEstimate.z"]),
+        vx_mps=float(values["stateEstimate.vx"]),
+        vy_mps=float(values["stateEstimate.vy"]),
+        vz_mps=float(values["stateEstimate.vz"]),
+        roll_rad=units.rad(values["stateEstimate.roll"]),
+        pitch_rad=units.pitch_from_firmware(values["stateEstimate.pitch"]),
+        yaw_rad=units.rad(values["stateEstimate.yaw"]),
+        wx_radps=units.rad(values["gyro.x"]),
+        wy_radps=units.rad(values["gyro.y"]),
+        wz_radps=units.rad(values["gyro.z"]),
+        vbat_v=float(values.get("pm.vbat", float("nan"))),
+        supervisor_info=int(values.get("supervisor.info", 0)),
+        motor_cmd=tuple(int(values.get(f"motor.m{i}", 0)) for i in range(1, 5)),
+    )

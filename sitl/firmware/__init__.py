@@ -1,0 +1,1 @@
+"""Emulated Crazyflie firmware: names, units, rates and behaviour of the real one."""
