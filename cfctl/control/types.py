@@ -33,3 +33,20 @@ class Measurement:
     """(φ, θ, ψ) [rad]."""
     omega: Vec3 = ZERO3
     """(ω_x, ω_y, ω_z) body frame [rad/s]."""
+
+
+@dataclass(frozen=True, slots=True)
+class AttitudeReference:
+    """Desired attitude Θ_d = (φ_d, θ_d, ψ_d) [rad] with the known yaw derivatives.
+
+    φ_d and θ_d come from the position loop (eq. 10); their derivatives are produced by the
+    command filter of the attitude loop. ψ̇_d, ψ̈_d are given by the trajectory.
+    """
+
+    roll: float
+    pitch: float
+    yaw: float = 0.0
+    yaw_rate: float = 0.0
+    """ψ̇_d [rad/s]."""
+    yaw_acc: float = 0.0
+    """ψ̈_d [rad/s²]."""
