@@ -1,0 +1,72 @@
+"""`install_services`: put every CRTP service on a virtual Crazyflie's router."""
+
+from __future__ import annotations
+
+from sitl.firmware.crtp import CrtpRouter
+from sitl.firmware.registry import LOG_UINT8
+from sitl.firmware.services import console, link, log, mem, param, platform
+from sitl.firmware.services.safe import Send, guarded, logger
+
+RADIO_ACTIVITY_TIMEOUT_MS = 1000
+"""No packet for this long → link "not connected": the log subsystem is reset (radiolink.c)."""
+
+
+def _sender(router: CrtpRouter, port: int) -> Send:
+    return lambda channel, payload: router.send(port, channel, payload)
+
+
+class FirmwareServices:
+    """The services of one virtual Crazyflie, and the two calls a transport makes into them.
+
+    ``vcf`` needs ``router`` (`CrtpRouter`), ``log`` (`LogRegistry`), ``params``
+    (`ParamRegistry`) and ``t_ms`` (firmware milliseconds since boot).
+    """
+
+    def __init__(self, vcf):
+        self.vcf = vcf
+        router: CrtpRouter = vcf.router
+        self.router = router
+        self.link = link.LinkService(_sender(router, link.PORT))
+        self.platform = platform.PlatformService(_sender(router, platform.PORT))
+        self.log = log.LogService(vcf.log, _sender(router, log.PORT))
+        self.param = param.ParamService(vcf.params, _sender(router, param.PORT))
+        self.mem = mem.MemService(_sender(router, mem.PORT))
+        self.console = console.ConsoleService(_sender(router, console.PORT))
+        self.link.on_source_request = self.console.print_banner
+        for port, service in ((link.PORT, self.link), (platform.PORT, self.platform),
+                              (log.PORT, self.log), (param.PORT, self.param),
+                              (mem.PORT, self.mem), (console.PORT, self.console)):
+            router.register(port, guarded(port, service.handle))
+        self.connected = False
+        self.last_rx_ms = 0
+        self.rx_packets = 0
+        if "radio.isConnected" not in vcf.log:
+            vcf.log.add("radio", "isConnected", LOG_UINT8, lambda: int(self.connected))
+
+    def receive(self, header: int, payload: bytes) -> None:
+        """Deliver one packet from the host; never raises (a bad packet is dropped)."""
+        self.rx_packets += 1
+        self.last_rx_ms = self.vcf.t_ms
+        self.connected = True
+        self.log.t_ms = self.vcf.t_ms
+        try:
+            self.router.receive(header, payload)
+        except Exception:  # e.g. a vehicle-side handler refusing a malformed setpoint
+            logger.debug("dropped packet %02x %s", header, payload.hex(), exc_info=True)
+
+    def tick(self, t_ms: int | None = None) -> None:
+        """Run the time-driven parts at firmware time ``t_ms`` (default: the vehicle's clock)."""
+        t_ms = self.vcf.t_ms if t_ms is None else t_ms
+        if self.connected and t_ms - self.last_rx_ms > RADIO_ACTIVITY_TIMEOUT_MS:
+            self.connected = False
+            self.log.reset()
+        self.log.tick(t_ms)
+
+    def next_due_ms(self) -> int | None:
+        """Firmware time at which `tick` next has something to send (None: nothing scheduled)."""
+        return self.log.next_due_ms()
+
+
+def install_services(vcf) -> FirmwareServices:
+    """Register the link, platform, log, param, memory and console services on ``vcf.router``."""
+    return FirmwareServices(vcf)

@@ -1,0 +1,27 @@
+"""Per-packet fault isolation, as the firmware drops a packet it cannot parse."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+
+from sitl.firmware.crtp import Handler
+
+logger = logging.getLogger("sitl.firmware")
+
+
+def guarded(port: int, handler: Handler) -> Handler:
+    """Wrap ``handler`` so an exception drops the packet (logged at debug level) instead of raising."""
+
+    def run(channel: int, payload: bytes) -> None:
+        try:
+            handler(channel, payload)
+        except Exception:  # a malformed packet must never take the firmware down
+            logger.debug("port %d ch %d: dropped packet %s", port, channel, payload.hex(),
+                         exc_info=True)
+
+    return run
+
+
+Send = Callable[[int, bytes], None]
+"""(channel, payload) -> None: queue one packet on the service's own port."""
