@@ -1,0 +1,76 @@
+"""``cfctl`` command line: parses, calls the library, renders. One module per subcommand.
+
+Exit codes: 0 success, 1 flight aborted by a safety rule (or link lost), 2 bad input,
+130 interrupted (after the safe stop).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import os
+import sys
+
+from cfctl import __version__
+from cfctl.errors import CfctlError, InputError, LinkError, SafetyAbort
+
+SUBCOMMANDS = ("fly", "sitl", "reproduce", "bounds", "sweep", "export_c", "params", "plot",
+               "report", "scan")
+"""Modules under `cfctl.commands`; each has ``add_parser(subparsers)`` and ``run(args) -> int``."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # argparse's own exit code is 2 as well
+        self.print_usage(sys.stderr)
+        print(f"cfctl: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="cfctl", description=__doc__.splitlines()[0])
+    parser.add_argument("--version", action="version", version=f"cfctl {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in SUBCOMMANDS:
+        try:
+            module = importlib.import_module(f"cfctl.commands.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"cfctl.commands.{name}":
+                continue
+            raise
+        sub_parser = module.add_parser(sub)
+        sub_parser.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "_run", None):
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        return int(args._run(args) or 0)
+    except InputError as exc:
+        print(f"cfctl: error: {exc}", file=sys.stderr)
+        return 2
+    except (SafetyAbort, LinkError) as exc:
+        print(f"cfctl: {exc}", file=sys.stderr)
+        return 1
+    except CfctlError as exc:
+        print(f"cfctl: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("cfctl: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+    except Exception as exc:  # noqa: BLE001 - last line of defence: one clear line, no traceback
+        if os.environ.get("CFCTL_DEBUG"):
+            raise
+        print(f"cfctl: internal error: {type(exc).__name__}: {exc} (set CFCTL_DEBUG=1 for a traceback)",
+              file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

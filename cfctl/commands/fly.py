@@ -1,0 +1,118 @@
+"""``cfctl fly MISSION``: fly a YAML mission over any link, log it, show it live."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from datetime import datetime, timezone
+from pathlib import Path
+from urllib.parse import parse_qsl, urlencode
+
+from rich.console import Console
+
+from cfctl import units
+from cfctl.errors import InputError
+from cfctl.flight import FlightOptions, FlightRunner, Mode
+from cfctl.link import default_uri, open_link
+from cfctl.mission import Mission, load_mission
+
+DEFAULT_PARAMS = Path("firmware_params/paper.yaml")
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser("fly", help="fly a mission (default: in the SITL)",
+                       description="Fly a YAML mission; one CSV row per control tick.")
+    p.add_argument("mission", help="mission file, e.g. missions/paper_step.yaml")
+    p.add_argument("--uri", default=None,
+                   help="sitl://[?opts], udp://HOST:PORT, radio://0/80/2M/E7E7E7E7E7, usb://0 "
+                        "(default $CFCTL_URI or sitl://)")
+    p.add_argument("--mode", choices=[m.value for m in Mode], default="host",
+                   help="host: position FTSMC on this computer, RPYT to the firmware; "
+                        "onboard: full cascade in the firmware, full-state setpoints")
+    p.add_argument("--controller", choices=["ftsmc", "pid"], default="ftsmc")
+    p.add_argument("--params", default=None, help=f"controller parameter file (default {DEFAULT_PARAMS})")
+    p.add_argument("--log", default=None, help="CSV path (default logs/<mission>-<UTC time>.csv)")
+    p.add_argument("--rate", type=float, default=None, help="control rate in Hz (default: mission's)")
+    p.add_argument("--link-timeout", type=float, default=0.5,
+                   help="seconds without telemetry before the flight is stopped (default 0.5)")
+    p.add_argument("--no-live", action="store_true", help="no live view (for scripts)")
+    return p
+
+
+def _sitl_uri(uri: str, mission: Mission) -> str:
+    """Fold the mission's simulation settings into a ``sitl://`` URI (URI options win)."""
+    sim = mission.spec.simulation
+    base, _, query = uri.partition("?")
+    opts = dict(parse_qsl(query))
+    if sim.disturbance != "none":
+        opts.setdefault("disturbance", sim.disturbance)
+    if sim.initial_state is not None:
+        for k, v in sim.initial_state.model_dump().items():
+            opts.setdefault(f"{k}0", str(v))
+    return base + ("?" + urlencode(opts) if opts else "")
+
+
+def _log_path(arg: str | None, mission: Mission) -> Path:
+    if arg:
+        return Path(arg)
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S")
+    return Path("logs") / f"{mission.name}-{stamp}.csv"
+
+
+def run(args: argparse.Namespace) -> int:
+    from cfctl.controllers import load_controller_params, make_host_controller
+
+    mission = load_mission(args.mission)
+    if mission.spec.simulation.model == "ideal":
+        raise InputError(args.mission, "simulation.model",
+                         "'ideal' missions run in the paper's ideal setting only: use "
+                         "`cfctl reproduce` (fig3…fig8)")
+    if args.rate is not None and not 1.0 <= args.rate <= 500.0:
+        raise InputError("--rate", str(args.rate), "must be between 1 and 500 Hz")
+    params_path = Path(args.params) if args.params else DEFAULT_PARAMS
+    params = load_controller_params(params_path)
+    mode = Mode(args.mode)
+    uri = args.uri or default_uri()
+    err = Console(stderr=True)
+    if uri.startswith("sitl://"):
+        uri = _sitl_uri(uri, mission)
+    elif mission.spec.simulation.disturbance != "none" or mission.spec.simulation.initial_state:
+        err.print("[yellow]note:[/] the mission's simulation settings are ignored on real hardware")
+    controller = make_host_controller(args.controller, params) if mode is Mode.HOST else None
+    options = FlightOptions(mode=mode, controller=args.controller, rate_hz=args.rate,
+                            link_loss_timeout_s=args.link_timeout)
+    log_path = _log_path(args.log, mission)
+    link = open_link(uri, **_link_options(uri, mode, args.controller, params))
+    try:
+        runner = FlightRunner(link, mission, log_path, options, controller,
+                              meta={"params": {"path": str(params_path), "values": params.summary()}})
+        live = not args.no_live and err.is_terminal
+        if live:
+            from cfctl.live import LiveView
+
+            with LiveView(lambda: runner.snapshot, title=f"{mission.name} — {uri}", console=err):
+                result = runner.run()
+        else:
+            result = runner.run()
+    finally:
+        link.close()
+    _print_result(result, err)
+    return result.exit_code
+
+
+def _link_options(uri: str, mode: Mode, controller: str, params) -> dict:
+    """Backend options: the SITL installs the onboard FTSMC the firmware app would provide."""
+    if uri.startswith("sitl://") and mode is Mode.ONBOARD and controller == "ftsmc":
+        from cfctl.controllers import make_onboard_controller
+
+        return {"onboard_controller": make_onboard_controller(params)}
+    return {}
+
+
+def _print_result(result, console: Console) -> None:
+    style = "green" if result.exit_code == 0 else "red"
+    console.print(f"[{style}]{result.outcome.value}[/]" + (f": {result.reason}" if result.reason else ""))
+    console.print(f"log: {result.log_path} ({result.rows} rows), max tilt "
+                  f"{units.deg(result.max_tilt_rad):.1f}°"
+                  + (f", {result.overruns} late ticks skipped" if result.overruns else ""))
+    sys.stdout.flush()

@@ -1,0 +1,395 @@
+"""The flight runner: one loop for every backend and both modes of flight.
+
+Sequence of a flight (each step logged, every tick a CSV row):
+
+1. wait for telemetry; refuse to start when the supervisor reports locked, crashed or tumbled;
+2. select the onboard controller (``stabilizer.controller``) and arm;
+3. clear the RPYT thrust lock with a zero-thrust setpoint, then hand priority to the high-level
+   commander (``notify_setpoint_stop``) and take off with it (if the mission asks to);
+4. fly the mission at the control rate: **host** mode runs the position controller here and
+   sends roll/pitch/yaw-rate/thrust; **onboard** mode streams full-state setpoints;
+5. hand back to the high-level commander and land; stop the motors.
+
+Safety rules end a flight early with a stop setpoint: link loss (no telemetry for
+``link_loss_timeout_s``), geofence, tilt, supervisor lock/crash, non-finite commands; Ctrl-C does
+the same and exits 130. Whatever happens, the CSV is complete up to the last tick and the sidecar
+records the outcome.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from enum import Enum
+from pathlib import Path
+
+from cfctl import units
+from cfctl.control.types import Measurement, Reference
+from cfctl.errors import CfctlError, InputError, LinkError, SafetyAbort
+from cfctl.flightlog import FlightLogWriter
+from cfctl.link.base import (
+    SUP_CRASHED,
+    SUP_LOCKED,
+    SUP_TUMBLED,
+    AttitudeCommand,
+    FullStateSetpoint,
+    Link,
+    State,
+)
+from cfctl.mission import Mission
+
+CONTROLLER_IDS = {"pid": 1, "ftsmc": 6}
+"""``stabilizer.controller`` values: the stock PID, and the out-of-tree slot the FTSMC app fills."""
+
+
+class Mode(str, Enum):
+    HOST = "host"
+    ONBOARD = "onboard"
+
+
+class Outcome(str, Enum):
+    COMPLETED = "completed"
+    ABORTED = "aborted"
+    LINK_LOST = "link_lost"
+    INTERRUPTED = "interrupted"
+    ERROR = "error"
+
+    @property
+    def exit_code(self) -> int:
+        return {"completed": 0, "aborted": 1, "link_lost": 1, "interrupted": 130, "error": 1}[self.value]
+
+
+class HostController:
+    """What host mode needs from a position controller (see `cfctl.control`)."""
+
+    def reset(self, meas: Measurement) -> None: ...
+
+    def step(self, ref: Reference, meas: Measurement, dt: float
+             ) -> tuple[float, float, float, float, dict[str, float]]: ...
+
+
+@dataclass(frozen=True)
+class FlightOptions:
+    mode: Mode = Mode.HOST
+    controller: str = "ftsmc"
+    rate_hz: float | None = None
+    """Control rate; None = the mission's ``control_rate_hz``."""
+    link_loss_timeout_s: float = 0.5
+    telemetry_wait_s: float = 5.0
+    takeoff_settle_s: float = 1.0
+    landing_settle_s: float = 1.0
+    low_battery_v: float = 3.0
+    low_battery_hold_s: float = 3.0
+    stop_repeats: int = 3
+
+
+@dataclass
+class FlightSnapshot:
+    """The newest tick, for the live view (replaced, never mutated, by the control loop)."""
+
+    t_s: float = 0.0
+    phase: str = "preflight"
+    mission_t_s: float = 0.0
+    mission_duration_s: float = 0.0
+    state: State | None = None
+    ref: Reference | None = None
+    telemetry_age_s: float = 0.0
+    latency_ms: float = float("nan")
+
+
+@dataclass
+class FlightResult:
+    outcome: Outcome
+    reason: str
+    log_path: Path
+    rows: int
+    overruns: int = 0
+    max_tilt_rad: float = 0.0
+    details: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def exit_code(self) -> int:
+        return self.outcome.exit_code
+
+
+class LinkLost(SafetyAbort):
+    """No telemetry for longer than the link-loss timeout."""
+
+
+def measurement_from_state(s: State) -> Measurement:
+    return Measurement(p=(s.x_m, s.y_m, s.z_m), v=(s.vx_mps, s.vy_mps, s.vz_mps),
+                       euler=(s.roll_rad, s.pitch_rad, s.yaw_rad),
+                       omega=(s.wx_radps, s.wy_radps, s.wz_radps))
+
+
+def tilt_rad(s: State) -> float:
+    """Angle between body z and world z."""
+    c = math.cos(s.roll_rad) * math.cos(s.pitch_rad)
+    return math.acos(max(-1.0, min(1.0, c)))
+
+
+class FlightRunner:
+    """Fly one mission over one link; see the module docstring for the sequence."""
+
+    def __init__(self, link: Link, mission: Mission, log_path: str | Path,
+                 options: FlightOptions = FlightOptions(),
+                 host_controller: HostController | None = None,
+                 meta: dict[str, object] | None = None,
+                 on_tick: Callable[[FlightSnapshot], None] | None = None):
+        if options.mode is Mode.HOST and host_controller is None:
+            raise InputError("--mode", "host", "host mode needs a position controller")
+        self.link = link
+        self.mission = mission
+        self.options = options
+        self.controller = host_controller
+        self.rate_hz = options.rate_hz or mission.spec.control_rate_hz
+        self.dt = 1.0 / self.rate_hz
+        self.snapshot = FlightSnapshot(mission_duration_s=mission.duration_s)
+        self._on_tick = on_tick
+        self._overruns = 0
+        self._max_tilt = 0.0
+        self._low_batt_since: float | None = None
+        self._t0 = 0.0
+        self._phase = "preflight"
+        diag_cols = self._diagnostic_columns()
+        meta = dict(meta or {})
+        meta.update({
+            "mission": {"name": mission.name, "path": mission.path, "duration_s": mission.duration_s},
+            "uri": link.uri, "mode": options.mode.value, "controller": options.controller,
+            "control_rate_hz": self.rate_hz,
+        })
+        self.log = FlightLogWriter(log_path, extra_columns=diag_cols, meta=meta)
+
+    # --- helpers ------------------------------------------------------------------------------
+
+    def _diagnostic_columns(self) -> list[str]:
+        """Controller internals become CSV columns; probe a throw-away copy for their names."""
+        if self.controller is None:
+            return []
+        import copy
+
+        probe = copy.deepcopy(self.controller)
+        ref = self.mission.reference(0.0)
+        meas = Measurement(p=ref.p, v=(0.0, 0.0, 0.0), euler=(0.0, 0.0, ref.yaw))
+        probe.reset(meas)
+        *_, diag = probe.step(ref, meas, self.dt)
+        return list(diag)
+
+    def _now(self) -> float:
+        return self.link.now() - self._t0
+
+    def _fresh_state(self) -> State:
+        s = self.link.state()
+        age = self.link.health().telemetry_age_s
+        if s is None or age > self.options.link_loss_timeout_s:
+            raise LinkLost(f"no telemetry for {age:.2f} s (limit {self.options.link_loss_timeout_s} s)")
+        return s
+
+    def _check_safety(self, s: State) -> None:
+        fence = self.mission.spec.geofence
+        if self.mission.spec.simulation.model == "cf2":
+            for axis, v in (("x", s.x_m), ("y", s.y_m), ("z", s.z_m)):
+                lo, hi = getattr(fence, axis)
+                if not lo <= v <= hi:
+                    raise SafetyAbort(f"geofence: {axis} = {v:.3f} m outside [{lo}, {hi}]")
+        tilt = tilt_rad(s)
+        self._max_tilt = max(self._max_tilt, tilt)
+        limit = units.rad(self.mission.spec.max_tilt_deg)
+        if tilt > limit:
+            raise SafetyAbort(f"tilt {units.deg(tilt):.1f}° exceeds max_tilt_deg "
+                              f"{self.mission.spec.max_tilt_deg}")
+        if s.supervisor_info & (SUP_LOCKED | SUP_CRASHED):
+            raise SafetyAbort("the firmware supervisor reports locked or crashed "
+                              f"(supervisor.info = {s.supervisor_info:#06x})")
+
+    def _battery_low(self, s: State, t: float) -> bool:
+        if not s.vbat_v < self.options.low_battery_v:  # NaN (unknown) never counts as low
+            self._low_batt_since = None
+            return False
+        if self._low_batt_since is None:
+            self._low_batt_since = t
+        return t - self._low_batt_since >= self.options.low_battery_hold_s
+
+    def _row(self, t: float, s: State, ref: Reference | None, cmd: AttitudeCommand | None,
+             diag: dict[str, float] | None) -> dict[str, object]:
+        h = self.link.health()
+        row: dict[str, object] = {
+            "t_s": t, "phase": self._phase,
+            "x_m": s.x_m, "y_m": s.y_m, "z_m": s.z_m,
+            "vx_mps": s.vx_mps, "vy_mps": s.vy_mps, "vz_mps": s.vz_mps,
+            "roll_rad": s.roll_rad, "pitch_rad": s.pitch_rad, "yaw_rad": s.yaw_rad,
+            "wx_radps": s.wx_radps, "wy_radps": s.wy_radps, "wz_radps": s.wz_radps,
+            "vbat_v": s.vbat_v, "supervisor_info": s.supervisor_info,
+            "m1_cmd": s.motor_cmd[0], "m2_cmd": s.motor_cmd[1],
+            "m3_cmd": s.motor_cmd[2], "m4_cmd": s.motor_cmd[3],
+            "telemetry_age_s": h.telemetry_age_s, "latency_ms": h.latency_ms,
+            "rx_rate_hz": h.rx_rate_hz, "tx_rate_hz": h.tx_rate_hz,
+        }
+        if ref is not None:
+            row.update({"x_ref_m": ref.p[0], "y_ref_m": ref.p[1], "z_ref_m": ref.p[2],
+                        "vx_ref_mps": ref.v[0], "vy_ref_mps": ref.v[1], "vz_ref_mps": ref.v[2],
+                        "yaw_ref_rad": ref.yaw})
+        if cmd is not None:
+            row.update({"cmd_roll_rad": cmd.roll_rad, "cmd_pitch_rad": cmd.pitch_rad,
+                        "cmd_yawrate_radps": cmd.yawrate_radps, "cmd_thrust_n": cmd.thrust_n})
+        if diag:
+            row.update(diag)
+        return row
+
+    def _publish(self, t: float, s: State, ref: Reference | None, mission_t: float) -> None:
+        h = self.link.health()
+        self.snapshot = FlightSnapshot(t, self._phase, mission_t, self.mission.duration_s, s, ref,
+                                       h.telemetry_age_s, h.latency_ms)
+        if self._on_tick is not None:
+            self._on_tick(self.snapshot)
+
+    def _tick_times(self, t_start: float, duration: float):
+        """Control-tick times from ``t_start`` for ``duration``; late ticks are skipped, not queued."""
+        k = 0
+        n = int(round(duration * self.rate_hz))
+        while k <= n:
+            t_k = t_start + k * self.dt
+            self.link.sleep_until(self._t0 + t_k)
+            now = self._now()
+            if now - t_k > self.dt:
+                skipped = int((now - t_k) / self.dt)
+                self._overruns += skipped
+                k += skipped
+                continue
+            yield t_k
+            k += 1
+
+    # --- phases -------------------------------------------------------------------------------
+
+    def _wait_for_telemetry(self) -> State:
+        deadline = time.monotonic() + self.options.telemetry_wait_s
+        t_sim = self.link.now()
+        while True:
+            s = self.link.state()
+            if s is not None:
+                return s
+            if time.monotonic() > deadline:
+                raise LinkError(f"no telemetry from {self.link.uri} within "
+                                f"{self.options.telemetry_wait_s} s")
+            t_sim += 0.01
+            self.link.sleep_until(t_sim)
+
+    def _preflight(self) -> None:
+        s = self._wait_for_telemetry()
+        bad = s.supervisor_info & (SUP_LOCKED | SUP_CRASHED | SUP_TUMBLED)
+        if bad:
+            raise SafetyAbort(f"supervisor refuses flight (supervisor.info = {s.supervisor_info:#06x}:"
+                              " locked, crashed or tumbled); reboot or recover the Crazyflie")
+        if self.options.mode is Mode.ONBOARD:
+            self.link.set_param("stabilizer.controller", CONTROLLER_IDS[self.options.controller])
+        self.link.arm(True)
+        # The RPYT commander ignores thrust until it has seen a zero-thrust setpoint.
+        self.link.send_attitude(AttitudeCommand(0.0, 0.0, 0.0, 0.0))
+        self.link.notify_setpoint_stop()
+
+    def _hl_phase(self, phase: str, duration: float, ref_target: Reference | None) -> None:
+        """Log and watch while the high-level commander flies (take-off or landing)."""
+        self._phase = phase
+        t_start = self._now()
+        for t in self._tick_times(t_start, duration):
+            s = self._fresh_state()
+            self._check_safety(s)
+            self.log.write(self._row(t, s, ref_target, None, None))
+            self._publish(t, s, ref_target, 0.0)
+
+    def _fly_mission(self) -> str:
+        self._phase = "mission"
+        m = self.mission
+        t_start = self._now()
+        first = True
+        for t in self._tick_times(t_start, m.duration_s):
+            s = self._fresh_state()
+            self._check_safety(s)
+            tau = t - t_start
+            ref = m.reference(tau)
+            cmd = None
+            diag = None
+            if self.options.mode is Mode.HOST:
+                meas = measurement_from_state(s)
+                if first:
+                    self.controller.reset(meas)
+                roll, pitch, yawrate, thrust, diag = self.controller.step(ref, meas, self.dt)
+                cmd = AttitudeCommand(roll, pitch, yawrate, thrust)
+                if not all(math.isfinite(v) for v in (roll, pitch, yawrate, thrust)):
+                    raise SafetyAbort(f"controller produced a non-finite command {cmd}")
+                self.link.send_attitude(cmd)
+            else:
+                self.link.send_full_state(FullStateSetpoint(
+                    *ref.p, *ref.v, *ref.a, yaw_rad=ref.yaw, yawrate_radps=ref.yaw_rate))
+            first = False
+            self.log.write(self._row(t, s, ref, cmd, diag))
+            self._publish(t, s, ref, tau)
+            if self._battery_low(s, t):
+                return f"battery below {self.options.low_battery_v} V for {self.options.low_battery_hold_s} s"
+        return ""
+
+    def _safe_stop(self) -> None:
+        """Motors off, sent several times; a failing link is not allowed to hide the outcome."""
+        for _ in range(self.options.stop_repeats):
+            try:
+                self.link.send_stop()
+            except Exception:  # noqa: BLE001 - the link may already be gone
+                return
+
+    # --- entry point --------------------------------------------------------------------------
+
+    def run(self) -> FlightResult:
+        outcome, reason = Outcome.COMPLETED, ""
+        spec = self.mission.spec
+        try:
+            self._t0 = self.link.now()
+            self._preflight()
+            if spec.takeoff is not None:
+                self.link.takeoff(spec.takeoff.height_m, spec.takeoff.duration_s)
+                target = self.mission.reference(0.0)
+                hover = Reference(p=(target.p[0], target.p[1], spec.takeoff.height_m))
+                self._hl_phase("takeoff", spec.takeoff.duration_s + self.options.takeoff_settle_s, hover)
+            early = self._fly_mission()
+            if early:
+                outcome, reason = Outcome.ABORTED, early
+            if spec.landing is not None:
+                self.link.notify_setpoint_stop()
+                self.link.land(spec.landing.height_m, spec.landing.duration_s)
+                end = self.mission.reference(self.mission.duration_s)
+                self._hl_phase("landing", spec.landing.duration_s + self.options.landing_settle_s,
+                               Reference(p=(end.p[0], end.p[1], spec.landing.height_m)))
+            self._safe_stop()
+        except KeyboardInterrupt:
+            outcome, reason = Outcome.INTERRUPTED, "interrupted by the user (Ctrl-C)"
+            self._safe_stop()
+        except LinkLost as exc:
+            outcome, reason = Outcome.LINK_LOST, f"link lost: {exc}"
+            self._safe_stop()
+        except LinkError as exc:
+            outcome, reason = Outcome.LINK_LOST, f"link error: {exc}"
+            self._safe_stop()
+        except SafetyAbort as exc:
+            outcome, reason = Outcome.ABORTED, str(exc)
+            self._safe_stop()
+        except CfctlError:
+            self._safe_stop()
+            self.log.close(Outcome.ERROR.value, reason="error before or during flight")
+            raise
+        except BaseException as exc:
+            self._safe_stop()
+            self.log.close(Outcome.ERROR.value, reason=f"{type(exc).__name__}: {exc}")
+            raise
+        self.log.close(outcome.value, reason=reason, overruns=self._overruns,
+                       max_tilt_deg=units.deg(self._max_tilt), link=_health_dict(self.link))
+        return FlightResult(outcome, reason, self.log.path, self.log.rows, self._overruns, self._max_tilt)
+
+
+def _health_dict(link: Link) -> dict[str, float]:
+    try:
+        h = link.health()
+    except Exception:  # noqa: BLE001 - reporting only
+        return {}
+    return {"latency_ms": h.latency_ms, "rx_rate_hz": h.rx_rate_hz, "tx_rate_hz": h.tx_rate_hz,
+            **h.extra}

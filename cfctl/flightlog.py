@@ -1,0 +1,184 @@
+"""Flight logs: one plain CSV per flight (one row per control tick) plus a ``.meta.yaml`` sidecar.
+
+The writer flushes every row, so the file is complete up to the last tick however the flight
+ends. The sidecar is written when the log opens (outcome ``running``) and rewritten when it closes
+with the outcome, so even a killed process leaves a readable pair.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import platform
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from cfctl.errors import InputError
+
+CORE_COLUMNS: tuple[str, ...] = (
+    "t_s", "phase",
+    "x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "roll_rad", "pitch_rad", "yaw_rad",
+    "wx_radps", "wy_radps", "wz_radps",
+    "x_ref_m", "y_ref_m", "z_ref_m", "vx_ref_mps", "vy_ref_mps", "vz_ref_mps", "yaw_ref_rad",
+    "cmd_roll_rad", "cmd_pitch_rad", "cmd_yawrate_radps", "cmd_thrust_n",
+    "vbat_v", "supervisor_info", "m1_cmd", "m2_cmd", "m3_cmd", "m4_cmd",
+    "telemetry_age_s", "latency_ms", "rx_rate_hz", "tx_rate_hz",
+)
+"""Columns every flight log starts with (design contract); controller internals follow."""
+
+
+def meta_path_for(csv_path: str | Path) -> Path:
+    """``flight.csv`` → ``flight.meta.yaml``."""
+    p = Path(csv_path)
+    return p.with_name(p.stem + ".meta.yaml")
+
+
+def software_versions() -> dict[str, str]:
+    """Versions recorded in every sidecar."""
+    import cflib
+
+    import cfctl
+
+    return {
+        "cfctl": cfctl.__version__,
+        "cflib": getattr(cflib, "__version__", "unknown"),
+        "numpy": np.__version__,
+        "python": platform.python_version(),
+    }
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        if math.isnan(v):
+            return ""
+        return repr(round(v, 9)) if abs(v) < 1e15 else repr(v)
+    return str(v)
+
+
+class FlightLogWriter:
+    """Write rows to ``path`` (CSV) and the sidecar next to it."""
+
+    def __init__(self, path: str | Path, extra_columns: Sequence[str] = (),
+                 meta: Mapping[str, object] | None = None):
+        self.path = Path(path)
+        self.columns = tuple(CORE_COLUMNS) + tuple(c for c in extra_columns if c not in CORE_COLUMNS)
+        self.meta: dict[str, object] = dict(meta or {})
+        self.meta.setdefault("started_utc", datetime.now(timezone.utc).isoformat(timespec="seconds"))
+        self.meta.setdefault("versions", software_versions())
+        self.meta["outcome"] = "running"
+        self.meta["columns"] = list(self.columns)
+        self.rows = 0
+        self._index = {c: i for i, c in enumerate(self.columns)}
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._file = self.path.open("w", newline="", encoding="utf-8")
+        except OSError as exc:
+            raise InputError(str(self.path), "--log", f"cannot write the flight log: {exc.strerror}") from None
+        self._csv = csv.writer(self._file)
+        self._csv.writerow(self.columns)
+        self._file.flush()
+        self._write_meta()
+
+    def write(self, row: Mapping[str, object]) -> None:
+        """Append one row (missing columns stay empty; unknown keys are an error) and flush."""
+        out = [""] * len(self.columns)
+        index = self._index
+        for k, v in row.items():
+            out[index[k]] = _fmt(v)
+        self._csv.writerow(out)
+        self._file.flush()
+        self.rows += 1
+
+    def close(self, outcome: str, **details: object) -> None:
+        """Close the CSV and record how the flight ended."""
+        if not self._file.closed:
+            self._file.flush()
+            self._file.close()
+        self.meta["outcome"] = outcome
+        self.meta["ended_utc"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
+        self.meta["rows"] = self.rows
+        self.meta.update(details)
+        self._write_meta()
+
+    def _write_meta(self) -> None:
+        with meta_path_for(self.path).open("w", encoding="utf-8") as f:
+            yaml.safe_dump(_plain(self.meta), f, sort_keys=False)
+
+    def __enter__(self) -> FlightLogWriter:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if not self._file.closed:
+            self.close("error" if exc_type else "completed")
+
+
+def _plain(obj: object) -> object:
+    """Make a value safe for yaml.safe_dump (tuples, numpy scalars, paths)."""
+    if isinstance(obj, Mapping):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    if isinstance(obj, float) and math.isnan(obj):
+        return None
+    return obj
+
+
+@dataclass
+class FlightLog:
+    """A flight log read back: columns as float arrays (text columns as lists) and the sidecar."""
+
+    path: Path
+    columns: dict[str, np.ndarray]
+    meta: dict[str, object] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.columns
+
+    def __len__(self) -> int:
+        return len(self.columns["t_s"]) if "t_s" in self.columns else 0
+
+    def phase_mask(self, phase: str) -> np.ndarray:
+        return np.asarray(self.columns["phase"]) == phase
+
+
+TEXT_COLUMNS = {"phase"}
+
+
+def read_flight_log(path: str | Path) -> FlightLog:
+    """Read a CSV written by `FlightLogWriter` (or any CSV with a ``t_s`` column)."""
+    path = Path(path)
+    try:
+        with path.open(newline="", encoding="utf-8") as f:
+            reader = csv.reader(f)
+            header = next(reader, None)
+            if not header:
+                raise InputError(str(path), "", "empty file, not a flight log")
+            rows = list(reader)
+    except FileNotFoundError:
+        raise InputError(str(path), "", "file not found") from None
+    if "t_s" not in header:
+        raise InputError(str(path), "header", "no t_s column, not a flight log")
+    cols: dict[str, np.ndarray] = {}
+    for j, name in enumerate(header):
+        values = [r[j] if j < len(r) else "" for r in rows]
+        if name in TEXT_COLUMNS:
+            cols[name] = np.asarray(values, dtype=object)
+        else:
+            cols[name] = np.asarray([float(v) if v != "" else np.nan for v in values], dtype=float)
+    meta: dict[str, object] = {}
+    mp = meta_path_for(path)
+    if mp.exists():
+        meta = yaml.safe_load(mp.read_text(encoding="utf-8")) or {}
+    return FlightLog(path, cols, meta)

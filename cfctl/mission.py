@@ -1,0 +1,409 @@
+"""YAML missions → a reference trajectory ``Reference(t)`` in SI.
+
+A mission file (``version: 1``) names a start point and a list of segments flown one after the
+other; each segment starts where the previous one ended. Optional ``takeoff`` and ``landing``
+blocks are flown by the firmware's high-level commander around the mission, so a real flight
+starts and ends on the ground; the mission's own controller flies the segments.
+
+Segment kinds (all times in seconds, positions in metres, yaw in radians):
+
+``hold``       keep the current point for ``duration_s``.
+``step``       jump to the given coordinates (others unchanged) and hold for ``duration_s``.
+``steps``      piecewise-constant axes: ``x: [[t, value], …]`` (times increasing from 0),
+               as the paper's step trajectory (Sec. 5.3) is written.
+``cosine``     ``axis = offset + amplitude·cos(omega·t + phase)`` per axis, with exact ṗ and p̈
+               (the paper's simulation trajectory, Sec. 5.1).
+``waypoints``  minimum-jerk (or ``smoothing: linear``) moves through ``points``, each with its
+               own ``duration_s``.
+``takeoff`` / ``land``  minimum-jerk vertical move to ``height_m`` flown by the mission's
+               controller (as opposed to the high-level commander's ``takeoff``/``landing``).
+
+Validation errors name the file, the field path and the reason (`cfctl.errors.InputError`).
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+
+from cfctl.control.types import Reference
+from cfctl.errors import InputError
+
+AXES = ("x", "y", "z", "yaw")
+SEGMENT_KINDS = ("hold", "step", "steps", "cosine", "waypoints", "takeoff", "land")
+
+# --- schema ----------------------------------------------------------------------------------------
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+PositiveTime = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class Point(_Strict):
+    x: Finite | None = None
+    y: Finite | None = None
+    z: Finite | None = None
+    yaw: Finite | None = None
+
+
+class Start(_Strict):
+    x: Finite = 0.0
+    y: Finite = 0.0
+    z: Finite = 0.25
+    yaw: Finite = 0.0
+
+
+class HoldSegment(_Strict):
+    kind: Literal["hold"]
+    duration_s: PositiveTime
+
+
+class StepSegment(Point):
+    kind: Literal["step"]
+    duration_s: PositiveTime
+
+
+StepList = list[tuple[Finite, Finite]]
+
+
+class StepsSegment(_Strict):
+    kind: Literal["steps"]
+    duration_s: PositiveTime
+    x: StepList | None = None
+    y: StepList | None = None
+    z: StepList | None = None
+    yaw: StepList | None = None
+
+    @field_validator("x", "y", "z", "yaw")
+    @classmethod
+    def _monotonic(cls, v: StepList | None) -> StepList | None:
+        if v is None:
+            return v
+        if not v:
+            raise ValueError("needs at least one [time, value] pair")
+        times = [t for t, _ in v]
+        if times[0] != 0.0:
+            raise ValueError("the first step must be at time 0")
+        for a, b in zip(times, times[1:]):
+            if b <= a:
+                raise ValueError(f"times must increase strictly (got {a} then {b})")
+        return v
+
+    @model_validator(mode="after")
+    def _within(self) -> StepsSegment:
+        for axis in AXES:
+            steps = getattr(self, axis)
+            if steps and steps[-1][0] >= self.duration_s:
+                raise ValueError(f"{axis}: step at {steps[-1][0]} s is not before duration_s")
+        return self
+
+
+class CosineAxis(_Strict):
+    amplitude: Finite
+    omega_radps: Finite = 1.0
+    phase_rad: Finite = 0.0
+    offset: Finite = 0.0
+
+
+class CosineSegment(_Strict):
+    kind: Literal["cosine"]
+    duration_s: PositiveTime
+    x: CosineAxis | None = None
+    y: CosineAxis | None = None
+    z: CosineAxis | None = None
+    yaw: CosineAxis | None = None
+
+
+class Waypoint(Point):
+    duration_s: PositiveTime
+
+
+class WaypointsSegment(_Strict):
+    kind: Literal["waypoints"]
+    smoothing: Literal["min_jerk", "linear"] = "min_jerk"
+    points: list[Waypoint] = Field(min_length=1)
+
+
+class VerticalSegment(_Strict):
+    kind: Literal["takeoff", "land"]
+    height_m: Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+    duration_s: PositiveTime
+
+
+Segment = Annotated[
+    HoldSegment | StepSegment | StepsSegment | CosineSegment | WaypointsSegment | VerticalSegment,
+    Field(discriminator="kind"),
+]
+
+
+class HlPhase(_Strict):
+    """A phase flown by the firmware's high-level commander."""
+
+    height_m: Annotated[float, Field(ge=0.0, le=3.0, allow_inf_nan=False)] = 0.25
+    duration_s: PositiveTime = 2.0
+
+
+class Landing(_Strict):
+    height_m: Annotated[float, Field(ge=0.0, le=3.0, allow_inf_nan=False)] = 0.0
+    duration_s: PositiveTime = 2.0
+
+
+class Geofence(_Strict):
+    x: tuple[Finite, Finite] = (-3.0, 3.0)
+    y: tuple[Finite, Finite] = (-3.0, 3.0)
+    z: tuple[Finite, Finite] = (-0.1, 2.5)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Geofence:
+        for axis in ("x", "y", "z"):
+            lo, hi = getattr(self, axis)
+            if lo >= hi:
+                raise ValueError(f"{axis}: lower bound {lo} must be below upper bound {hi}")
+        return self
+
+
+class InitialState(_Strict):
+    x: Finite = 0.0
+    y: Finite = 0.0
+    z: Finite = 0.0
+    vx: Finite = 0.0
+    vy: Finite = 0.0
+    vz: Finite = 0.0
+
+
+class Simulation(_Strict):
+    """Settings only a simulator can honour (ignored, with a warning, on real hardware)."""
+
+    model: Literal["cf2", "ideal"] = "cf2"
+    disturbance: str = "none"
+    initial_state: InitialState | None = None
+
+
+class MissionFile(_Strict):
+    version: Literal[1]
+    name: str = Field(min_length=1)
+    description: str = ""
+    start: Start = Start()
+    takeoff: HlPhase | None = None
+    landing: Landing | None = None
+    geofence: Geofence = Geofence()
+    max_tilt_deg: Annotated[float, Field(gt=0.0, le=80.0)] = 35.0
+    control_rate_hz: Annotated[float, Field(gt=0.0, le=500.0)] = 100.0
+    simulation: Simulation = Simulation()
+    segments: list[Segment] = Field(min_length=1)
+
+
+# --- trajectory pieces -----------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Piece:
+    """One axis-wise trajectory piece on [t0, t1): ``eval(τ)`` → (p, v, a) per axis in AXES."""
+
+    t0: float
+    t1: float
+    start: tuple[float, float, float, float]
+    end: tuple[float, float, float, float]
+    kind: str
+    params: object = None
+
+    def eval(self, tau: float) -> list[tuple[float, float, float]]:
+        if self.kind == "const":
+            return [(p, 0.0, 0.0) for p in self.start]
+        if self.kind == "steps":
+            out = []
+            for i, steps in enumerate(self.params):
+                if steps is None:
+                    out.append((self.start[i], 0.0, 0.0))
+                else:
+                    times = [t for t, _ in steps]
+                    k = bisect.bisect_right(times, tau) - 1
+                    out.append((steps[max(k, 0)][1], 0.0, 0.0))
+            return out
+        if self.kind == "cosine":
+            out = []
+            for i, c in enumerate(self.params):
+                if c is None:
+                    out.append((self.start[i], 0.0, 0.0))
+                else:
+                    ph = c.omega_radps * tau + c.phase_rad
+                    out.append((c.offset + c.amplitude * math.cos(ph),
+                                -c.amplitude * c.omega_radps * math.sin(ph),
+                                -c.amplitude * c.omega_radps ** 2 * math.cos(ph)))
+            return out
+        # min_jerk / linear move from start to end over the piece's duration
+        dur = self.t1 - self.t0
+        s = min(max(tau / dur, 0.0), 1.0)
+        if self.kind == "linear":
+            shape, dshape, ddshape = s, 1.0 / dur, 0.0
+        else:
+            shape = s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s)
+            dshape = 30.0 * s * s * (1.0 - s) ** 2 / dur
+            ddshape = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / dur ** 2
+        return [(a + (b - a) * shape, (b - a) * dshape, (b - a) * ddshape)
+                for a, b in zip(self.start, self.end)]
+
+
+def _with(point: tuple[float, ...], obj) -> tuple[float, float, float, float]:
+    return tuple(getattr(obj, ax) if getattr(obj, ax, None) is not None else point[i]
+                 for i, ax in enumerate(AXES))
+
+
+def _build_pieces(m: MissionFile) -> list[_Piece]:
+    pieces: list[_Piece] = []
+    t = 0.0
+    cur = (m.start.x, m.start.y, m.start.z, m.start.yaw)
+
+    def add(kind: str, dur: float, end, params=None) -> None:
+        nonlocal t, cur
+        pieces.append(_Piece(t, t + dur, cur, end, kind, params))
+        t += dur
+        cur = end
+
+    for seg in m.segments:
+        if isinstance(seg, HoldSegment):
+            add("const", seg.duration_s, cur)
+        elif isinstance(seg, StepSegment):
+            cur = _with(cur, seg)
+            add("const", seg.duration_s, cur)
+        elif isinstance(seg, StepsSegment):
+            steps = tuple(getattr(seg, ax) for ax in AXES)
+            end = tuple(s[-1][1] if s else cur[i] for i, s in enumerate(steps))
+            add("steps", seg.duration_s, end, steps)
+        elif isinstance(seg, CosineSegment):
+            axes = tuple(getattr(seg, ax) for ax in AXES)
+            piece = _Piece(t, t + seg.duration_s, cur, cur, "cosine", axes)
+            end = tuple(p for p, _, _ in piece.eval(seg.duration_s))
+            pieces.append(_Piece(t, t + seg.duration_s, cur, end, "cosine", axes))
+            t += seg.duration_s
+            cur = end
+        elif isinstance(seg, WaypointsSegment):
+            for wp in seg.points:
+                add(seg.smoothing, wp.duration_s, _with(cur, wp))
+        elif isinstance(seg, VerticalSegment):
+            add("min_jerk", seg.duration_s, (cur[0], cur[1], seg.height_m, cur[3]))
+    return pieces
+
+
+# --- public API ------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A validated mission: its settings and ``reference(t)`` for t ∈ [0, duration_s]."""
+
+    path: str
+    spec: MissionFile
+    pieces: tuple[_Piece, ...]
+
+    @property
+    def name(self) -> str:
+        return self.spec.name
+
+    @property
+    def duration_s(self) -> float:
+        return self.pieces[-1].t1
+
+    def reference(self, t: float) -> Reference:
+        """Desired p, ṗ, p̈, ψ, ψ̇, ψ̈ at mission time ``t`` (clamped to the mission)."""
+        t = min(max(t, 0.0), self.duration_s)
+        starts = [p.t0 for p in self.pieces]
+        piece = self.pieces[max(bisect.bisect_right(starts, t) - 1, 0)]
+        (x, y, z, yaw) = piece.eval(t - piece.t0)
+        return Reference(p=(x[0], y[0], z[0]), v=(x[1], y[1], z[1]), a=(x[2], y[2], z[2]),
+                         yaw=yaw[0], yaw_rate=yaw[1], yaw_acc=yaw[2])
+
+    def sample_points(self, dt: float = 0.05) -> list[tuple[float, float, float]]:
+        """Reference positions on a grid, used for the geofence check."""
+        n = int(self.duration_s / dt) + 1
+        pts = [self.reference(i * dt).p for i in range(n)]
+        for piece in self.pieces:
+            pts.append(piece.end[:3])
+        return pts
+
+
+def _format_loc(loc: tuple) -> str:
+    out = ""
+    for part in loc:
+        if isinstance(part, int):
+            out += f"[{part}]"
+        else:
+            out += ("." if out else "") + str(part)
+    return out
+
+
+def _drop_union_tags(loc: tuple) -> tuple:
+    """Pydantic puts the union member's tag after a list index in error locations; users never wrote it."""
+    out: list = []
+    for part in loc:
+        if isinstance(part, str) and out and isinstance(out[-1], int) and (
+                part in SEGMENT_KINDS or part.startswith("function-")):
+            continue
+        out.append(part)
+    return tuple(out)
+
+
+def parse_mission(data: object, source: str = "<mission>") -> Mission:
+    """Validate a mission mapping; raise `InputError` naming ``source``, the field and the reason."""
+    if not isinstance(data, dict):
+        raise InputError(source, "", "a mission file must be a YAML mapping")
+    try:
+        spec = MissionFile.model_validate(data)
+    except ValidationError as exc:
+        err = exc.errors()[0]
+        loc = _format_loc(_drop_union_tags(tuple(err["loc"])))
+        msg = err["msg"]
+        if err["type"] == "extra_forbidden":
+            msg = "unknown key"
+        elif err["type"] == "missing":
+            msg = "required field is missing"
+        elif msg.startswith("Value error, "):
+            msg = msg[len("Value error, "):]
+        raise InputError(source, loc or "(top level)", msg) from None
+    mission = Mission(source, spec, tuple(_build_pieces(spec)))
+    if spec.simulation.model == "cf2":
+        _check_geofence(mission, source)
+    return mission
+
+
+def _check_geofence(mission: Mission, source: str) -> None:
+    fence = mission.spec.geofence
+    for p in mission.sample_points():
+        for i, axis in enumerate(("x", "y", "z")):
+            lo, hi = getattr(fence, axis)
+            if not lo <= p[i] <= hi:
+                what = "unsafe altitude" if axis == "z" else "outside the geofence"
+                raise InputError(source, "segments",
+                                 f"{what}: reference {axis} = {p[i]:.3f} m leaves geofence "
+                                 f"[{lo}, {hi}]")
+    if mission.spec.takeoff and not fence.z[0] <= mission.spec.takeoff.height_m <= fence.z[1]:
+        raise InputError(source, "takeoff.height_m", "unsafe altitude: outside the geofence")
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read and validate a mission YAML file."""
+    path = Path(path)
+    source = str(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(source, "", "file not found") from None
+    except OSError as exc:
+        raise InputError(source, "", f"cannot read: {exc.strerror}") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark else ""
+        raise InputError(source, where, f"not valid YAML ({getattr(exc, 'problem', exc)})") from None
+    return parse_mission(data, source)

@@ -1,0 +1,40 @@
+import csv
+
+import pytest
+import yaml
+
+from cfctl.flightlog import CORE_COLUMNS, FlightLogWriter, meta_path_for, read_flight_log
+
+DESIGN_COLUMNS = ("t_s, x_m, y_m, z_m, vx_mps, vy_mps, vz_mps, roll_rad, pitch_rad, yaw_rad, "
+                  "x_ref_m, y_ref_m, z_ref_m, yaw_ref_rad, cmd_roll_rad, cmd_pitch_rad, "
+                  "cmd_yawrate_radps, cmd_thrust_n").split(", ")
+
+
+def test_core_columns_hold_the_design_contract():
+    assert set(DESIGN_COLUMNS) <= set(CORE_COLUMNS)
+
+
+def test_every_row_is_on_disk_before_close(tmp_path):
+    path = tmp_path / "f.csv"
+    log = FlightLogWriter(path, extra_columns=["s1x"], meta={"uri": "sitl://"})
+    for i in range(5):
+        log.write({"t_s": i * 0.01, "phase": "mission", "x_m": 0.1 * i, "s1x": -i})
+    # not closed yet: a reader (or a crash) sees all five rows and a "running" sidecar
+    with path.open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 5 and rows[4]["s1x"] == "-4" and rows[4]["y_m"] == ""
+    assert yaml.safe_load(meta_path_for(path).read_text())["outcome"] == "running"
+    log.close("aborted", reason="geofence")
+    meta = yaml.safe_load(meta_path_for(path).read_text())
+    assert meta["outcome"] == "aborted" and meta["rows"] == 5 and meta["reason"] == "geofence"
+    back = read_flight_log(path)
+    assert len(back) == 5
+    assert back["x_m"][3] == pytest.approx(0.3)
+    assert back.phase_mask("mission").all()
+
+
+def test_unknown_column_is_a_programming_error(tmp_path):
+    log = FlightLogWriter(tmp_path / "f.csv")
+    with pytest.raises(KeyError):
+        log.write({"not_a_column": 1.0})
+    log.close("error")
