@@ -1,0 +1,123 @@
+"""Physical and firmware constants of a Crazyflie 2.0 with a Flow deck v2.
+
+Every number carries its unit and its source (keys as in ``docs/crazyflie-model.md`` §0:
+FW = bitcraze/crazyflie-firmware, PAPER = the FTDO-FTSMC paper's Table 1, FORSTER = Förster's
+system identification, BC2015/BC2025 = Bitcraze thrust measurements). `ModelParams` is the one
+frozen value the rest of the SITL reads; `SitlConfig` (``sitl/config.py``) builds it from a URI.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from cfctl.units import G
+
+
+@dataclass(frozen=True)
+class PropCurve:
+    """Per-motor static thrust vs motor voltage, F = c0 + c1·V + c2·V² + c3·V³ [N, V].
+
+    Also the firmware constants that come with each propeller setup (FW
+    ``platform_defaults_cf2.h`` ≥ 2025.12.1; model doc §1.4(b)).
+    """
+
+    name: str
+    c0: float
+    c1: float
+    c2: float
+    c3: float
+    thrust_min_n: float
+    """Below this commanded force the firmware switches the motor off [N]."""
+    thrust_max_n: float
+    """Force at command 65535 [N] (``THRUST_MAX``)."""
+    thrust2torque_m: float
+    """Firmware's yaw torque / thrust ratio for the force-torque mixer [m]."""
+
+    def force(self, volts: float) -> float:
+        """Static thrust [N] at motor voltage ``volts`` [V] (clamped at 0)."""
+        f = self.c0 + volts * (self.c1 + volts * (self.c2 + volts * self.c3))
+        return f if f > 0.0 else 0.0
+
+
+PROP_21_PLUS = PropCurve("2.1+", -0.02476537916, 0.06523793528, -0.02679250497, 0.00677678930,
+                         0.01281757839, 0.12, 0.00699289490)
+"""Crazyflie 2.1+ propellers — the firmware's Kconfig default since 2025.12 (FW, BC2025)."""
+
+PROP_LEGACY = PropCurve("legacy", -0.01483074492, 0.04724465242, -0.01847364358, 0.00596092394,
+                        0.01281757839, 0.12, 0.00735086286)
+"""Original Crazyflie 2.0 propellers (FW ``CRAZYFLIE_LEGACY_PROPELLERS``, BC2025)."""
+
+
+class ThrustMode(str, Enum):
+    """How a motor command becomes force (model doc §6 "command → thrust")."""
+
+    LEGACY = "legacy"
+    """Default (doc §6 mode A): firmware compensates with the 2.1+ curve, the real props are the
+    legacy CF2.0 ones (≈ +5 % thrust at hover), real battery voltage with sag."""
+    MATCHED = "matched"
+    """Firmware curve = real curve (2.1+ both): force follows the command except for battery
+    headroom and PWM quantisation."""
+    IDEAL = "ideal"
+    """F = c/65535·THRUST_MAX per motor after the cap, dead zone kept, no battery effect."""
+
+
+BATTERY_TABLE_V: tuple[float, ...] = (3.00, 3.78, 3.83, 3.87, 3.89, 3.92, 3.96, 4.00, 4.04, 4.10, 4.20)
+"""Open-circuit voltage [V] at 0, 10, …, 100 % charge (FW ``pm_stm32f4.c`` table; 100 % = 4.2 V
+full charge, FW ``motors.c`` comment)."""
+
+CURRENT_TABLE: tuple[tuple[float, float], ...] = (
+    (0.0, 0.24), (1.6, 0.37), (4.8, 0.56), (10.9, 0.94), (17.3, 1.37), (24.4, 1.83), (32.8, 2.39),
+    (41.7, 3.06), (51.9, 3.88), (57.9, 4.44), (80.0, 6.0))
+"""Battery current [A] vs total thrust [g] (BC2015 table, no-load 0.24 A; last row extrapolated)."""
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """Crazyflie 2.0 + Flow deck v2 model (SI units). Defaults: model doc §6."""
+
+    mass_kg: float = 0.029
+    """Take-off mass incl. battery and Flow deck [kg] (FW ``CF_MASS`` CF2, model doc §1.1)."""
+    ixx: float = 1.66556e-5
+    """Inertia about body x [kg·m²] (PAPER Table 1; Förster's x/y are swapped, 0.5 %)."""
+    iyy: float = 1.65717e-5
+    """Inertia about body y [kg·m²] (PAPER Table 1)."""
+    izz: float = 2.92617e-5
+    """Inertia about body z [kg·m²] (PAPER Table 1)."""
+    arm_m: float = 0.046
+    """Centre-to-motor distance [m] (FW ``ARM_LENGTH``)."""
+    lever_m: float = 0.046 * 0.707106781
+    """Moment arm about x and y = arm·cos45° [m] (FW force/torque mixer)."""
+    yaw_torque_ratio_m: float = 0.006
+    """Physical reaction torque / thrust [m] (Förster 0.00596, CS2 0.006; model doc §6)."""
+    motor_tau_s: float = 0.07
+    """First-order thrust lag time constant, spin-up [s] (model doc §1.5)."""
+    motor_tau_down_s: float | None = None
+    """Spin-down time constant [s]; None = same as ``motor_tau_s``."""
+    thrust_mode: ThrustMode = ThrustMode.LEGACY
+    firmware_prop: PropCurve = PROP_21_PLUS
+    """Curve the firmware's battery compensation inverts (Kconfig default 2.1+)."""
+    real_prop: PropCurve = PROP_LEGACY
+    """Curve of the propellers actually fitted (CF2.0 stock)."""
+    pwm_bits: int = 8
+    """Brushed PWM resolution [bits] (FW ``motors.c``: 16-bit ratio >> 8); 16 = no quantisation."""
+    battery_capacity_mah: float = 250.0
+    """Pack capacity [mAh] (model doc §1.7)."""
+    battery_r_int_ohm: float = 0.15
+    """Internal resistance [Ω] (model doc §1.7, UNCONFIRMED 0.1–0.2)."""
+    battery_soc0: float = 1.0
+    """Initial state of charge, 0…1."""
+    drag_n_per_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Linear body-frame drag [N/(m/s)] per axis; off by default (DM L250: 0.0147, 0.0147, 0.0128)."""
+    g: float = G
+    """Gravitational acceleration [m/s²] (firmware ``GRAVITY_MAGNITUDE``)."""
+
+    @property
+    def weight_n(self) -> float:
+        """m·g [N]."""
+        return self.mass_kg * self.g
+
+    @property
+    def hover_cmd(self) -> float:
+        """Per-motor command that commands m·g/4 through the firmware's linear map."""
+        return self.weight_n / 4.0 / self.firmware_prop.thrust_max_n * 65535.0
