@@ -62,7 +62,9 @@ class Outcome(str, Enum):
 
 
 class HostController:
-    """What host mode needs from a position controller (see `cfctl.control`)."""
+    """What host mode needs from a position controller (see `cfctl.control.host`)."""
+
+    DIAGNOSTIC_KEYS: tuple[str, ...] = ()
 
     def reset(self, meas: Measurement) -> None: ...
 
@@ -165,17 +167,8 @@ class FlightRunner:
     # --- helpers ------------------------------------------------------------------------------
 
     def _diagnostic_columns(self) -> list[str]:
-        """Controller internals become CSV columns; probe a throw-away copy for their names."""
-        if self.controller is None:
-            return []
-        import copy
-
-        probe = copy.deepcopy(self.controller)
-        ref = self.mission.reference(0.0)
-        meas = Measurement(p=ref.p, v=(0.0, 0.0, 0.0), euler=(0.0, 0.0, ref.yaw))
-        probe.reset(meas)
-        *_, diag = probe.step(ref, meas, self.dt)
-        return list(diag)
+        """Controller internals become CSV columns (fixed per controller class)."""
+        return list(getattr(self.controller, "DIAGNOSTIC_KEYS", ())) if self.controller else []
 
     def _now(self) -> float:
         return self.link.now() - self._t0
