@@ -6,6 +6,7 @@ without the physics.
 
 from __future__ import annotations
 
+from cfctl.link.telemetry import TELEMETRY_BLOCKS
 from sitl.firmware.crtp import CrtpRouter
 from sitl.firmware.registry import (
     LOG_FLOAT,
@@ -27,6 +28,9 @@ from sitl.firmware.registry import (
     LogRegistry,
     ParamRegistry,
 )
+
+CFLIB_TYPE_CODES = {"uint8_t": 1, "uint16_t": 2, "uint32_t": 3, "int8_t": 4, "int16_t": 5,
+                    "int32_t": 6, "float": 7, "FP16": 8}
 
 LOG_VARS = {
     "test.u8": LOG_UINT8, "test.u16": LOG_UINT16, "test.u32": LOG_UINT32, "test.i8": LOG_INT8,
@@ -52,6 +56,11 @@ class FakeVehicle:
         for full, ctype in LOG_VARS.items():
             group, name = full.split(".")
             self.log.add(group, name, ctype, lambda full=full: self.values[full])
+        for block in TELEMETRY_BLOCKS:
+            for full, ctype in block.variables:
+                self.values.setdefault(full, 0.0)
+                group, name = full.split(".")
+                self.log.add(group, name, CFLIB_TYPE_CODES[ctype], lambda full=full: self.values[full])
         for i in range(extra_log):
             self.log.add(f"grp{i // 10}", f"var{i % 10}", LOG_FLOAT, lambda i=i: float(i))
         for full, ptype in PARAM_VARS.items():

@@ -1,0 +1,251 @@
+"""CRTP over UDP: virtual Crazyflies that an unmodified cflib (``udp://host:port``) connects to.
+
+One UDP socket per vehicle on consecutive ports (19850, 19851, …), one CRTP packet per
+datagram, exactly like cflib's UDP driver expects: replies leave from the socket the request
+arrived on, addressed to the last client that sent a CRTP packet. A bare 0xFF datagram is
+cflib's scan probe (sent from a throw-away socket): it is answered with a null packet to its
+sender without taking over the connection.
+
+A single server thread does everything, so the emulated firmware needs no locks: it waits on
+the sockets, and before delivering a packet or emitting log data it steps every vehicle up to
+the current firmware time (wall clock × realtime factor, 1 ms ticks, batched catch-up).
+
+Library use::
+
+    with CrtpServer(count=2, port=0) as server:   # port 0: free ports chosen by the kernel
+        uri = server.uris[0]
+"""
+
+from __future__ import annotations
+
+import logging
+import selectors
+import socket
+import threading
+import time
+from collections.abc import Callable
+
+from sitl.firmware.services import FirmwareServices, install_services
+
+logger = logging.getLogger("sitl.server")
+
+DEFAULT_PORT = 19850
+DEFAULT_HOST = "127.0.0.1"
+SCAN_PROBE = b"\xff"
+NULL_PACKET = b"\xff"
+MAX_DATAGRAM = 31
+MAX_WAIT_S = 0.01
+"""Longest the server sleeps without stepping the vehicles (bounds the batch size)."""
+MAX_CATCH_UP_MS = 200
+"""If the host falls further behind than this, firmware time slips instead of racing to catch up."""
+MAX_DATAGRAMS_PER_WAKE = 256
+
+VehicleFactory = Callable[[int], object]
+"""index → a virtual Crazyflie (``router``, ``log``, ``params``, ``t_ms``, ``step(n_ms)``)."""
+
+
+def default_vehicle_factory(uri_options: str = "") -> VehicleFactory:
+    """Factory for `sitl.vehicle.VirtualCrazyflie` configured from a query string (``seed=1&…``)."""
+
+    def make(index: int):
+        from sitl.vehicle import SitlConfig, VirtualCrazyflie
+
+        config = _parse_config(SitlConfig, uri_options) if uri_options else None
+        return VirtualCrazyflie(config=config)
+
+    return make
+
+
+def _parse_config(config_cls, query: str):
+    query = query.lstrip("?")
+    for name in ("from_query", "from_uri", "parse"):
+        parse = getattr(config_cls, name, None)
+        if parse is not None:
+            return parse(query if name != "from_uri" else f"sitl://?{query}")
+    raise TypeError(f"{config_cls.__name__} has no query-string parser")
+
+
+class Endpoint:
+    """One virtual Crazyflie behind one bound UDP socket."""
+
+    def __init__(self, vehicle, sock: socket.socket):
+        self.vehicle = vehicle
+        self.services: FirmwareServices = install_services(vehicle)
+        self.sock = sock
+        self.client: tuple[str, int] | None = None
+        self.rx_datagrams = 0
+        self.tx_datagrams = 0
+        self.dropped_datagrams = 0
+
+    @property
+    def port(self) -> int:
+        return self.sock.getsockname()[1]
+
+    def advance(self, target_ms: int) -> None:
+        """Step the firmware to ``target_ms``, stopping at every log sample due on the way."""
+        vcf = self.vehicle
+        while vcf.t_ms < target_ms:
+            due = self.services.next_due_ms()
+            stop = target_ms if due is None else min(target_ms, max(due, vcf.t_ms + 1))
+            vcf.step(stop - vcf.t_ms)
+            self.services.tick()
+        self.services.tick()
+
+    def on_datagram(self, data: bytes, addr: tuple[str, int]) -> None:
+        self.rx_datagrams += 1
+        if data == SCAN_PROBE:
+            self._sendto(NULL_PACKET, addr)
+            return
+        if not data or len(data) > MAX_DATAGRAM:
+            self.dropped_datagrams += 1
+            return
+        self.client = addr
+        self.services.receive(data[0], data[1:])
+
+    def flush(self) -> None:
+        """Send every queued packet to the current client (dropped when there is none)."""
+        packets = self.vehicle.router.drain()
+        if self.client is None:
+            return
+        for header, payload in packets:
+            self._sendto(bytes([header]) + payload, self.client)
+
+    def _sendto(self, data: bytes, addr: tuple[str, int]) -> None:
+        try:
+            self.sock.sendto(data, addr)
+            self.tx_datagrams += 1
+        except OSError:  # buffer full or client gone: the radio would lose it too
+            self.dropped_datagrams += 1
+
+
+class CrtpServer:
+    """N virtual Crazyflies on consecutive UDP ports, paced at wall clock × ``realtime_factor``."""
+
+    def __init__(self, count: int = 1, port: int = DEFAULT_PORT, host: str = DEFAULT_HOST,
+                 realtime_factor: float = 1.0, uri_options: str = "",
+                 vehicle_factory: VehicleFactory | None = None):
+        if count < 1:
+            raise ValueError("count must be at least 1")
+        if not realtime_factor > 0:
+            raise ValueError("realtime factor must be > 0")
+        self.count = count
+        self.host = host
+        self.base_port = port
+        self.realtime_factor = float(realtime_factor)
+        self._factory = vehicle_factory or default_vehicle_factory(uri_options)
+        self.endpoints: list[Endpoint] = []
+        self._selector: selectors.BaseSelector | None = None
+        self._thread: threading.Thread | None = None
+        self._stop = threading.Event()
+        self._wall0 = 0.0
+        self._fw0_ms = 0
+        self.error: BaseException | None = None
+
+    # -- lifecycle ------------------------------------------------------------------------------
+
+    def start(self) -> CrtpServer:
+        """Bind the sockets, build the vehicles and start the server thread."""
+        self._selector = selectors.DefaultSelector()
+        try:
+            for i in range(self.count):
+                sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                sock.bind((self.host, self.base_port + i if self.base_port else 0))
+                sock.setblocking(False)
+                ep = Endpoint(self._factory(i), sock)
+                self.endpoints.append(ep)
+                self._selector.register(sock, selectors.EVENT_READ, ep)
+        except BaseException:
+            self._close_sockets()
+            raise
+        self._fw0_ms = min(ep.vehicle.t_ms for ep in self.endpoints)
+        self._wall0 = time.monotonic()
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name="crtp-udp-server", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self, timeout_s: float = 2.0) -> None:
+        """Stop the thread and close the sockets (idempotent)."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout_s)
+            self._thread = None
+        self._close_sockets()
+
+    def __enter__(self) -> CrtpServer:
+        return self.start() if self._thread is None else self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    @property
+    def ports(self) -> list[int]:
+        return [ep.port for ep in self.endpoints]
+
+    @property
+    def uris(self) -> list[str]:
+        return [f"udp://{self.host}:{p}" for p in self.ports]
+
+    @property
+    def vehicles(self) -> list:
+        return [ep.vehicle for ep in self.endpoints]
+
+    def _close_sockets(self) -> None:
+        for ep in self.endpoints:
+            try:
+                ep.sock.close()
+            except OSError:
+                pass
+        if self._selector is not None:
+            self._selector.close()
+            self._selector = None
+
+    # -- the loop -------------------------------------------------------------------------------
+
+    def firmware_ms(self) -> int:
+        """Firmware time the vehicles should be at now."""
+        return self._fw0_ms + int((time.monotonic() - self._wall0) * self.realtime_factor * 1000)
+
+    def _advance_all(self) -> None:
+        target = self.firmware_ms()
+        behind = target - min(ep.vehicle.t_ms for ep in self.endpoints)
+        if behind > MAX_CATCH_UP_MS:  # the host cannot keep up: let firmware time slip
+            slip_ms = behind - MAX_CATCH_UP_MS
+            self._wall0 += slip_ms / 1000 / self.realtime_factor
+            target -= slip_ms
+        for ep in self.endpoints:
+            ep.advance(target)
+            ep.flush()
+
+    def _wait_s(self) -> float:
+        due = [d for d in (ep.services.next_due_ms() for ep in self.endpoints) if d is not None]
+        if not due:
+            return MAX_WAIT_S
+        ahead_ms = min(due) - self.firmware_ms()
+        return min(MAX_WAIT_S, max(0.0, ahead_ms / 1000 / self.realtime_factor))
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                events = self._selector.select(self._wait_s())
+                self._advance_all()
+                for key, _ in events:
+                    self._read(key.data)
+        except BaseException as exc:  # keep the reason for the caller; the thread ends
+            self.error = exc
+            logger.exception("CRTP server stopped")
+
+    def _read(self, ep: Endpoint) -> None:
+        for _ in range(MAX_DATAGRAMS_PER_WAKE):
+            try:
+                data, addr = ep.sock.recvfrom(2048)
+            except (BlockingIOError, InterruptedError):
+                break
+            except OSError:  # e.g. ICMP error from a vanished client
+                continue
+            ep.on_datagram(data, addr)
+            ep.flush()
