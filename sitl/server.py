@@ -18,6 +18,7 @@ Library use::
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import selectors
 import socket
@@ -45,24 +46,21 @@ VehicleFactory = Callable[[int], object]
 
 
 def default_vehicle_factory(uri_options: str = "") -> VehicleFactory:
-    """Factory for `sitl.vehicle.VirtualCrazyflie` configured from a query string (``seed=1&…``)."""
+    """Factory for `sitl.vehicle.VirtualCrazyflie` configured from a ``sitl://`` query string.
+
+    The options are parsed (and rejected with `InputError`) at once; vehicle ``i`` gets
+    ``seed + i`` so several drones do not share one noise sequence.
+    """
+    from sitl.config import SitlConfig
+
+    config = SitlConfig.from_uri("sitl://?" + uri_options.lstrip("?"))
 
     def make(index: int):
-        from sitl.vehicle import SitlConfig, VirtualCrazyflie
+        from sitl.vehicle import VirtualCrazyflie
 
-        config = _parse_config(SitlConfig, uri_options) if uri_options else None
-        return VirtualCrazyflie(config=config)
+        return VirtualCrazyflie(config=dataclasses.replace(config, seed=config.seed + index))
 
     return make
-
-
-def _parse_config(config_cls, query: str):
-    query = query.lstrip("?")
-    for name in ("from_query", "from_uri", "parse"):
-        parse = getattr(config_cls, name, None)
-        if parse is not None:
-            return parse(query if name != "from_uri" else f"sitl://?{query}")
-    raise TypeError(f"{config_cls.__name__} has no query-string parser")
 
 
 class Endpoint:

@@ -1,0 +1,61 @@
+"""``cfctl params push|pull|diff FILE``: firmware parameters ↔ a file, verified by read-back."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from rich.console import Console
+from rich.table import Table
+
+from cfctl.errors import InputError
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser("params", help="push/pull/diff firmware parameters",
+                       description="Write (push), read (pull) or compare (diff) the firmware "
+                                   "parameters named in FILE. Exit 1 if a push does not read "
+                                   "back or a diff finds differences.")
+    p.add_argument("action", choices=["push", "pull", "diff"])
+    p.add_argument("file", help="YAML/JSON: `group.name: value` (or grouped), or a gains file")
+    p.add_argument("--uri", default=None, help="link URI (default $CFCTL_URI or sitl://)")
+    p.add_argument("--connect-timeout", type=float, default=5.0, help="seconds (default 5)")
+    return p
+
+
+def _table(rows, title: str) -> Table:
+    table = Table("parameter", "file", "firmware", "", title=title)
+    for r in rows:
+        mark = "[green]=[/]" if r.equal else f"[red]{r.error or '≠'}[/]"
+        table.add_row(r.name, f"{r.file_value:g}", f"{r.firmware_value:g}", mark)
+    return table
+
+
+def run(args) -> int:
+    from cfctl import paramsync
+    from cfctl.link import open_link
+
+    path = Path(args.file)
+    if args.action != "pull" or path.exists():
+        values = paramsync.load_values(path)
+    else:
+        raise InputError(str(path), "", "pull needs an existing file naming the parameters to read")
+    console = Console()
+    options = {"connect_timeout_s": args.connect_timeout} if (args.uri or "").split("://")[0] in (
+        "udp", "radio", "usb") else {}
+    link = open_link(args.uri, **options)
+    try:
+        if args.action == "push":
+            results = paramsync.push(link, values)
+            console.print(_table(results, f"pushed {len(results)} parameters (read back)"))
+            return 0
+        if args.action == "pull":
+            pulled = paramsync.pull(link, values)
+            paramsync.save_values(path, pulled)
+            console.print(f"read {len(pulled)} parameters into {path}")
+            return 0
+        rows = paramsync.diff(link, values)
+        console.print(_table(rows, f"{sum(not r.equal for r in rows)} of {len(rows)} differ"))
+        return 0 if all(r.equal for r in rows) else 1
+    finally:
+        link.close()

@@ -1,0 +1,65 @@
+"""``cfctl sitl serve``: virtual Crazyflies that cflib (and cfclient) connect to over UDP."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+
+from cfctl.errors import InputError
+
+DEFAULT_PORT = 19850
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser("sitl", help="software-in-the-loop tools",
+                       description="Software-in-the-loop: virtual Crazyflies serving real CRTP.")
+    actions = p.add_subparsers(dest="sitl_command", metavar="ACTION")
+    serve = actions.add_parser(
+        "serve", help="serve N virtual Crazyflies over UDP",
+        description="Serve virtual Crazyflies on consecutive UDP ports; connect with "
+                    "udp://HOST:PORT (cflib, cfclient, `cfctl fly --uri`). Ctrl-C stops.")
+    serve.add_argument("--port", type=int, default=DEFAULT_PORT, help="first UDP port (default 19850)")
+    serve.add_argument("--count", type=int, default=1, help="number of Crazyflies (default 1)")
+    serve.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1)")
+    serve.add_argument("--realtime-factor", type=float, default=1.0,
+                       help="firmware time per wall-clock time (default 1.0)")
+    serve.add_argument("--uri-options", default="",
+                       help="sitl:// options for every vehicle, e.g. 'seed=1&disturbance=paper'")
+    return p
+
+
+def run(args) -> int:
+    if getattr(args, "sitl_command", None) != "serve":
+        raise InputError("cfctl sitl", "ACTION", "expected `serve`")
+    if args.count < 1:
+        raise InputError("--count", str(args.count), "must be at least 1")
+    if not 0 <= args.port <= 65535 - args.count + 1:
+        raise InputError("--port", str(args.port), "not a usable UDP port range")
+    if not args.realtime_factor > 0:
+        raise InputError("--realtime-factor", str(args.realtime_factor), "must be > 0")
+    from sitl.server import CrtpServer
+
+    server = CrtpServer(count=args.count, port=args.port, host=args.host,
+                        realtime_factor=args.realtime_factor, uri_options=args.uri_options)
+    try:
+        server.start()
+    except OSError as exc:
+        raise InputError("--port", str(args.port), f"cannot bind: {exc.strerror or exc}") from None
+    stop = threading.Event()
+    previous = {sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        for uri in server.uris:
+            print(uri, flush=True)
+        print(f"serving {args.count} virtual Crazyflie(s) at {args.realtime_factor:g}x real time; "
+              "Ctrl-C to stop", file=sys.stderr, flush=True)
+        while not stop.wait(0.2):
+            if not server.running:
+                print(f"cfctl: server stopped: {server.error}", file=sys.stderr)
+                return 1
+    finally:
+        server.stop()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return 0

@@ -1,0 +1,129 @@
+"""Push, pull and diff firmware parameters against a file, with read-back verification.
+
+Works on any `Link` (``set_param`` verifies by reading back; ``get_param`` reads the firmware,
+not a cache). The file holds firmware parameter names and values, either flat
+(``ctrlFtsmc.k1: 2.0``) or grouped (``ctrlFtsmc: {k1: 2.0}``), in YAML or JSON. A controller
+gains file is accepted too when `cfctl.params` can map it onto firmware names.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from cfctl.errors import InputError, LinkError
+from cfctl.link.base import Link
+
+
+@dataclass(frozen=True)
+class ParamDiff:
+    """One parameter compared: file value, firmware value (NaN when unreadable)."""
+
+    name: str
+    file_value: float
+    firmware_value: float
+    error: str = ""
+
+    @property
+    def equal(self) -> bool:
+        return not self.error and _close(self.file_value, self.firmware_value)
+
+
+def _close(a: float, b: float) -> bool:
+    """Equal after float32 storage (the firmware's widest float type)."""
+    return math.isclose(a, b, rel_tol=1e-6, abs_tol=1e-9)
+
+
+def flatten(tree: Mapping, prefix: str = "") -> dict[str, float]:
+    """``{group: {name: v}}`` and/or ``{"group.name": v}`` → ``{"group.name": float(v)}``."""
+    out: dict[str, float] = {}
+    for key, value in tree.items():
+        name = f"{prefix}.{key}" if prefix else str(key)
+        if isinstance(value, Mapping):
+            out.update(flatten(value, name))
+        elif isinstance(value, bool) or not isinstance(value, int | float):
+            raise InputError(name, "", f"parameter value must be a number, got {value!r}")
+        else:
+            out[name] = float(value)
+    return out
+
+
+def load_values(path: str | Path) -> dict[str, float]:
+    """Firmware parameter name → value from ``path`` (see the module docstring)."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise InputError(str(path), "", exc.strerror or str(exc)) from None
+    except yaml.YAMLError as exc:
+        raise InputError(str(path), "", f"not YAML/JSON: {exc}") from None
+    if not isinstance(data, Mapping) or not data:
+        raise InputError(str(path), "", "expected a mapping of firmware parameter names to values")
+    mapped = _from_gains_file(path)
+    if mapped is not None:
+        return mapped
+    values = flatten(data)
+    for name in values:
+        if name.count(".") != 1:
+            raise InputError(str(path), name, "firmware parameter names are `group.name`")
+    return values
+
+
+def _from_gains_file(path: Path) -> dict[str, float] | None:
+    """Use `cfctl.params.firmware_param_names` when the file is a controller gains file."""
+    try:
+        from cfctl import params
+    except ImportError:
+        return None
+    loader = getattr(params, "firmware_values", None) or getattr(params, "load_firmware_values", None)
+    if loader is None:
+        return None
+    try:
+        return {str(k): float(v) for k, v in loader(path).items()}
+    except (InputError, ValueError, TypeError, KeyError):
+        return None
+
+
+def save_values(path: str | Path, values: Mapping[str, float]) -> None:
+    """Write ``values`` grouped by firmware group, sorted, as YAML."""
+    grouped: dict[str, dict[str, float | int]] = {}
+    for name, value in sorted(values.items()):
+        group, _, short = name.partition(".")
+        grouped.setdefault(group, {})[short] = int(value) if float(value).is_integer() else value
+    Path(path).write_text(yaml.safe_dump(grouped, sort_keys=True))
+
+
+def push(link: Link, values: Mapping[str, float]) -> list[ParamDiff]:
+    """Write every value, each verified by read-back; raise `LinkError` listing the failures."""
+    results = []
+    for name, value in values.items():
+        try:
+            link.set_param(name, value)
+            results.append(ParamDiff(name, value, link.get_param(name)))
+        except LinkError as exc:
+            results.append(ParamDiff(name, value, float("nan"), str(exc)))
+    failed = [r for r in results if not r.equal]
+    if failed:
+        raise LinkError("parameters not applied: " + "; ".join(
+            r.error or f"{r.name} reads {r.firmware_value:g}, wanted {r.file_value:g}" for r in failed))
+    return results
+
+
+def pull(link: Link, names: Iterable[str]) -> dict[str, float]:
+    """Read ``names`` from the firmware."""
+    return {name: link.get_param(name) for name in names}
+
+
+def diff(link: Link, values: Mapping[str, float]) -> list[ParamDiff]:
+    """Compare file values with the firmware's; unreadable parameters carry the error."""
+    out = []
+    for name, value in values.items():
+        try:
+            out.append(ParamDiff(name, value, link.get_param(name)))
+        except LinkError as exc:
+            out.append(ParamDiff(name, value, float("nan"), str(exc)))
+    return out
