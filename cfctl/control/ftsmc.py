@@ -189,8 +189,8 @@ def position_step(gains: FtsmcGains, state: PositionState, ref: Reference, meas:
     un = _sqrt(u1 * u1 + u2 * u2 + u3 * u3)
     thrust = gains.mass_kg * un
     cp, sp = math.cos(psi), math.sin(psi)
-    pitch_d = math.atan((u1 * cp + u2 * sp) / u3)
-    r = (u1 * sp - u2 * cp) / un
+    pitch_d = math.atan((u1 * cp + u2 * sp) / (u3 if u3 > 1e-9 else 1e-9))
+    r = (u1 * sp - u2 * cp) / un if un > 0.0 else 0.0
     roll_d = math.asin(1.0 if r > 1.0 else (-1.0 if r < -1.0 else r))
     dh_used = (dh[0], dh[1], dh[2])
     observer_update(gains.pos_obs, obs, dl, (u1 - ra[0], u2 - ra[1], u3 - g - ra[2]), dt)
@@ -244,12 +244,10 @@ def _attitude_fallback(theta_ref: Vec3 = (0.0, 0.0, 0.0)) -> AttitudeOutput:
 
 
 def _filter2(x: float, xd: float, target: float, w: float, z: float, dt: float):
-    """One step of θ̈_f = ω²(θ_d − θ_f) − 2ζω θ̇_f: exact zero-order-hold discretisation.
+    """One step of θ̈_f = ω²(θ_d − θ_f) − 2ζω θ̇_f with θ_d held (semi-implicit Euler, 4 sub-steps).
 
-    Returns (x, xd, xdd) where xdd is the acceleration at the start of the step.
+    Returns (x, xd) at the end of the step.
     """
-    xdd = w * w * (target - x) - 2.0 * z * w * xd
-    # semi-implicit Euler with 4 sub-steps: stable for ω dt up to ≈ 2 per sub-step
     h = dt * 0.25
     ww = w * w
     zw2 = 2.0 * z * w
@@ -257,7 +255,7 @@ def _filter2(x: float, xd: float, target: float, w: float, z: float, dt: float):
         a = ww * (target - x) - zw2 * xd
         xd += h * a
         x += h * xd
-    return x, xd, xdd
+    return x, xd
 
 
 def attitude_step(gains: FtsmcGains, state: AttitudeState, ref: AttitudeReference, meas: Measurement,
@@ -280,8 +278,13 @@ def attitude_step(gains: FtsmcGains, state: AttitudeState, ref: AttitudeReferenc
         f[0], f[1], f[2], f[3] = ref.roll, 0.0, ref.pitch, 0.0
     w = gains.filter_omega_radps
     zt = gains.filter_zeta
-    phf, phfd, phfdd = f[0], f[1], w * w * (ref.roll - f[0]) - 2.0 * zt * w * f[1]
-    thf, thfd, thfdd = f[2], f[3], w * w * (ref.pitch - f[2]) - 2.0 * zt * w * f[3]
+    # Θ_d, Θ̇_d now; Θ̈_d = mean acceleration of the filter over the coming period, so that
+    # Θ̇_d(k+1) = Θ̇_d(k) + dt Θ̈_d exactly (keeps the discrete observer consistent)
+    phf, phfd, thf, thfd = f[0], f[1], f[2], f[3]
+    nphf, nphfd = _filter2(phf, phfd, ref.roll, w, zt, dt)
+    nthf, nthfd = _filter2(thf, thfd, ref.pitch, w, zt, dt)
+    phfdd = (nphfd - phfd) / dt
+    thfdd = (nthfd - thfd) / dt
 
     lim = gains.limits
     sphi, cphi = math.sin(phi), math.cos(phi)
@@ -362,8 +365,7 @@ def attitude_step(gains: FtsmcGains, state: AttitudeState, ref: AttitudeReferenc
         t2 = sphi * sec * q1 + cphi * sec * q2
     dh_used = (dh[0], dh[1], dh[2])
     observer_update(gains.att_obs, state.obs, dl, (t0 - F0, t1 - F1, t2 - F2), dt)
-    # advance the command filter to the next tick
-    f[0], f[1], _ = _filter2(phf, phfd, ref.roll, w, zt, dt)
-    f[2], f[3], _ = _filter2(thf, thfd, ref.pitch, w, zt, dt)
+    f[0], f[1], f[2], f[3] = nphf, nphfd, nthf, nthfd
     return state, AttitudeOutput(
-        (m0, m1, m2), dh_used, (s0, s1, s2), dl, (phf, thf, ref.yaw), (phfd, thfd, ref.yaw_rate), sat, near_singular, False)
+        (m0, m1, m2), dh_used, (s0, s1, s2), dl, (phf, thf, ref.yaw),
+        (phfd, thfd, ref.yaw_rate), sat, near_singular, False)

@@ -42,7 +42,8 @@ class ObserverGains:
 class SmcGains:
     """Nonsingular fixed-time sliding surface and reaching law, eqs (25)–(28) / (43)–(46).
 
-    S = e_v + α_s (β_s + e_p²)^(3/2) sgn(e_p);   u* = −α_r S^(m/n) − β_r S^(p/q) − 3 α_s (β_s + e_p²)^(1/2) e_v |e_p|.
+    S = e_v + α_s (β_s + e_p²)^(3/2) sgn(e_p),
+    u* = −α_r S^(m/n) − β_r S^(p/q) − 3 α_s (β_s + e_p²)^(1/2) e_v |e_p|.
     m, n, p, q odd with 0 < n < m, 0 < p < q; the odd-ratio powers are evaluated as sign(S)|S|^r.
     """
 
@@ -87,6 +88,15 @@ IDEAL_LIMITS = Limits(
     max_torque_nm=(math.inf, math.inf, math.inf),
 )
 """Limits for the paper's ideal setting (no motor limits; only the nonsingularity guards)."""
+
+FREE_VECTOR_LIMITS = Limits(
+    max_tilt_rad=math.pi / 2,
+    max_thrust_n=math.inf,
+    min_u3_mps2=-math.inf,
+    max_torque_nm=(math.inf, math.inf, math.inf),
+)
+"""No guard at all: Ũ1 is a free vector as in Theorem 2 (translational runs of Figs 7–8 only;
+the extracted angles are then meaningless when ũ3 ≤ 0)."""
 
 
 @dataclass(frozen=True, slots=True)
