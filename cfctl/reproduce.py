@@ -135,7 +135,8 @@ def summarize_sec51(r: Sec51Result, L1: float = 1.0, L2: float = 1.0, t_conv: fl
 # Figs 7–8: FTSMC vs the switching fixed-time SMC on the translational system (11)
 # ------------------------------------------------------------------------------------------------
 
-def fig78_gains(target_s: float = 4.0, L: float = 1.0, mass_kg: float = 0.027) -> tuple[FtsmcGains, FtsmcGains]:
+def fig78_gains(target_s: float = 4.0, L: float = 1.0,
+                mass_kg: float = 0.027) -> tuple[FtsmcGains, FtsmcGains]:
     """(FTSMC, switching baseline) both designed to a ``target_s`` bound with :func:`design`."""
     base = replace(ideal_gains(mass_kg), limits=FREE_VECTOR_LIMITS)
     ft = design(target_s, L, L, base)
@@ -369,7 +370,7 @@ def plot_fig8(r: dict, out: Path) -> list[Path]:
     if plt is None:
         return []
     fig, axs = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-    for a, name in zip(axs, ("ftsmc", "switching")):
+    for a, name in zip(axs, ("ftsmc", "switching"), strict=False):
         run = r["runs"][name]
         a.plot(run["t"], run["u1"], lw=0.6)
         a.set_ylabel("u1 [N]")

@@ -71,15 +71,15 @@ def rk4_step(x: State, t: float, dt: float, u1: float, torque: Vec3, dist: Distu
     k1 = derivatives(x, u1, torque, d1, d2, par)
     h = 0.5 * dt
     d1, d2 = dist(t + h)
-    x2 = [xi + h * ki for xi, ki in zip(x, k1)]
+    x2 = [xi + h * ki for xi, ki in zip(x, k1, strict=False)]
     k2 = derivatives(x2, u1, torque, d1, d2, par)
-    x3 = [xi + h * ki for xi, ki in zip(x, k2)]
+    x3 = [xi + h * ki for xi, ki in zip(x, k2, strict=False)]
     k3 = derivatives(x3, u1, torque, d1, d2, par)
     d1, d2 = dist(t + dt)
-    x4 = [xi + dt * ki for xi, ki in zip(x, k3)]
+    x4 = [xi + dt * ki for xi, ki in zip(x, k3, strict=False)]
     k4 = derivatives(x4, u1, torque, d1, d2, par)
     s = dt / 6.0
-    return [xi + s * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
+    return [xi + s * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=False)]
 
 
 def translational_rk4_step(x: State, t: float, dt: float, u: Vec3, dist: Disturbance, g: float) -> State:
@@ -93,8 +93,8 @@ def translational_rk4_step(x: State, t: float, dt: float, u: Vec3, dist: Disturb
 
     k1 = f(x, t)
     h = 0.5 * dt
-    k2 = f([xi + h * ki for xi, ki in zip(x, k1)], t + h)
-    k3 = f([xi + h * ki for xi, ki in zip(x, k2)], t + h)
-    k4 = f([xi + dt * ki for xi, ki in zip(x, k3)], t + dt)
+    k2 = f([xi + h * ki for xi, ki in zip(x, k1, strict=False)], t + h)
+    k3 = f([xi + h * ki for xi, ki in zip(x, k2, strict=False)], t + h)
+    k4 = f([xi + dt * ki for xi, ki in zip(x, k3, strict=False)], t + dt)
     s = dt / 6.0
-    return [xi + s * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4)]
+    return [xi + s * (a + 2.0 * b + 2.0 * c + d) for xi, a, b, c, d in zip(x, k1, k2, k3, k4, strict=False)]
