@@ -13,6 +13,7 @@ lost), the link is marked lost and every later call except `close` (and `health`
 
 from __future__ import annotations
 
+import logging
 import threading
 import time
 from collections import deque
@@ -22,6 +23,11 @@ from cfctl.errors import LinkError
 from cfctl.link.base import AttitudeCommand, FullStateSetpoint, LinkHealth, State
 from cfctl.link.commands import CommandSender
 from cfctl.link.telemetry import TELEMETRY_BLOCKS, LogBlock, check_radio_budget, state_from_log
+
+logger = logging.getLogger("cfctl.link")
+
+MIN_PROTOCOL_VERSION = 12
+"""cflib 0.1.34 uses the supervisor port (arming, bitfield) only from CRTP protocol 12."""
 
 RATE_WINDOW_S = 1.0
 """Window over which rx/tx rates are measured."""
@@ -115,6 +121,11 @@ class CflibLink:
         self._log_configs: list = []
         self._connect()
         self.connect_time_s = self.now()
+        self.protocol_version = int(self.cf.platform.get_protocol_version())
+        if self.protocol_version < MIN_PROTOCOL_VERSION:
+            logger.warning("%s: firmware speaks CRTP protocol %d; cfctl needs %d (firmware 2026.04 "
+                           "or newer) for supervisor arming and state", uri, self.protocol_version,
+                           MIN_PROTOCOL_VERSION)
 
     # -- connection -----------------------------------------------------------------------------
 
