@@ -1,0 +1,344 @@
+"""Controller parameter files (``firmware_params/*.yaml``): load, validate, map to firmware names.
+
+A file holds the paper's Tables 1–3 plus the controller's mass, loop rates, the Θ_d command
+filter and the command limits (``version: 1``; see ``firmware_params/paper.yaml``). Loading
+validates the schema (pydantic; errors raise :class:`cfctl.errors.InputError` naming the file,
+the field and the reason) and then the gain conditions of Theorems 1–4 for the disturbance
+derivative bounds L1, L2 given in the file: a violation is a warning, or an error with
+``strict=True``.
+
+Every gain maps one-to-one onto a firmware parameter of group ``ctrlFtsmc``
+(:func:`firmware_param_names`), which the C export and ``cfctl params push`` use.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+
+from cfctl.control.bounds import conditions
+from cfctl.control.gains import FtsmcGains, Limits, ObserverGains, SmcGains
+from cfctl.errors import InputError
+
+SCHEMA_VERSION = 1
+FIRMWARE_GROUP = "ctrlFtsmc"
+DEFAULT_PARAMS_PATH = Path(__file__).resolve().parent.parent / "firmware_params" / "paper.yaml"
+
+
+class GainConditionWarning(UserWarning):
+    """A gain violates a condition of Theorems 1–4 (the settling-time bound does not hold)."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Inertia(_Model):
+    xx: float = Field(gt=0)
+    yy: float = Field(gt=0)
+    zz: float = Field(gt=0)
+
+
+class Vehicle(_Model):
+    mass_kg: float = Field(gt=0, le=1.0)
+    inertia_kgm2: Inertia
+
+
+class PosObserver(_Model):
+    k1: float
+    k2: float
+    k3: float
+    mu1: float
+    lambda1: float
+    y0: Literal["zero", "error"] = "zero"
+
+
+class AttObserver(_Model):
+    k4: float
+    k5: float
+    k6: float
+    mu2: float
+    lambda2: float
+    y0: Literal["zero", "error"] = "zero"
+
+
+class PosController(_Model):
+    alpha1: float
+    beta1: float
+    alpha2: float
+    beta2: float
+    m1: int
+    n1: int
+    p1: int
+    q1: int
+    boundary_layer_m: float = Field(default=0.0, ge=0)
+
+
+class AttController(_Model):
+    alpha3: float
+    beta3: float
+    alpha4: float
+    beta4: float
+    m2: int
+    n2: int
+    p2: int
+    q2: int
+    boundary_layer_rad: float = Field(default=0.0, ge=0)
+
+
+class Rates(_Model):
+    position_hz: float = Field(default=100.0, gt=0, le=1000)
+    attitude_hz: float = Field(default=500.0, gt=0, le=1000)
+
+
+class CommandFilter(_Model):
+    omega_radps: float = Field(default=100.0, gt=0)
+    zeta: float = Field(default=1.0, gt=0)
+
+
+class LimitsModel(_Model):
+    max_tilt_deg: float = Field(default=30.0, gt=0, lt=90)
+    max_thrust_n: float = Field(default=0.48, gt=0)
+    min_u3_mps2: float = Field(default=0.5, gt=0)
+    max_torque_nm: tuple[float, float, float] = (0.01, 0.01, 0.005)
+
+    @field_validator("max_torque_nm")
+    @classmethod
+    def _positive(cls, v: tuple[float, float, float]) -> tuple[float, float, float]:
+        if any(not x > 0 for x in v):
+            raise ValueError("every torque limit must be > 0")
+        return v
+
+
+class Host(_Model):
+    yaw_kp: float = Field(default=2.0, ge=0)
+    max_yawrate_dps: float = Field(default=200.0, gt=0)
+
+
+class DisturbanceBounds(_Model):
+    L1: float = Field(default=1.0, ge=0)
+    L2: float = Field(default=1.0, ge=0)
+
+
+class ParamsFile(_Model):
+    """Schema of ``firmware_params/*.yaml``, version 1."""
+
+    version: Literal[1]
+    name: str = ""
+    description: str = ""
+    vehicle: Vehicle
+    position_observer: PosObserver
+    attitude_observer: AttObserver
+    position_controller: PosController
+    attitude_controller: AttController
+    rates: Rates = Rates()
+    command_filter: CommandFilter = CommandFilter()
+    limits: LimitsModel = LimitsModel()
+    host: Host = Host()
+    disturbance_bounds: DisturbanceBounds = DisturbanceBounds()
+
+
+@dataclass(frozen=True)
+class LoadedParams:
+    """A validated parameter file."""
+
+    gains: FtsmcGains
+    L1: float
+    L2: float
+    source: str
+    name: str = ""
+    violations: tuple[str, ...] = field(default_factory=tuple)
+    """Theorem-condition violations (empty when all hold)."""
+
+
+def to_gains(m: ParamsFile) -> FtsmcGains:
+    """Schema model → :class:`FtsmcGains`."""
+    po, ao = m.position_observer, m.attitude_observer
+    pc, ac = m.position_controller, m.attitude_controller
+    lim = m.limits
+    return FtsmcGains(
+        mass_kg=m.vehicle.mass_kg,
+        inertia=(m.vehicle.inertia_kgm2.xx, m.vehicle.inertia_kgm2.yy, m.vehicle.inertia_kgm2.zz),
+        pos_obs=ObserverGains(po.k1, po.k2, po.k3, po.mu1, po.lambda1, y0_error=po.y0 == "error"),
+        att_obs=ObserverGains(ao.k4, ao.k5, ao.k6, ao.mu2, ao.lambda2, y0_error=ao.y0 == "error"),
+        pos_smc=SmcGains(pc.alpha1, pc.beta1, pc.alpha2, pc.beta2, pc.m1, pc.n1, pc.p1, pc.q1,
+                         boundary_layer=pc.boundary_layer_m),
+        att_smc=SmcGains(ac.alpha3, ac.beta3, ac.alpha4, ac.beta4, ac.m2, ac.n2, ac.p2, ac.q2,
+                         boundary_layer=ac.boundary_layer_rad),
+        limits=Limits(max_tilt_rad=math.radians(lim.max_tilt_deg), max_thrust_n=lim.max_thrust_n,
+                      min_u3_mps2=lim.min_u3_mps2, max_torque_nm=lim.max_torque_nm),
+        filter_omega_radps=m.command_filter.omega_radps,
+        filter_zeta=m.command_filter.zeta,
+        yaw_kp=m.host.yaw_kp,
+        max_yawrate_radps=math.radians(m.host.max_yawrate_dps),
+        pos_rate_hz=m.rates.position_hz,
+        att_rate_hz=m.rates.attitude_hz,
+    )
+
+
+def gains_to_dict(g: FtsmcGains, L1: float = 1.0, L2: float = 1.0, name: str = "",
+                  description: str = "") -> dict:
+    """:class:`FtsmcGains` → the YAML structure (inverse of :func:`to_gains`)."""
+    po, ao, pc, ac, lim = g.pos_obs, g.att_obs, g.pos_smc, g.att_smc, g.limits
+    d = {
+        "version": SCHEMA_VERSION,
+        "name": name,
+        "description": description,
+        "vehicle": {"mass_kg": g.mass_kg,
+                    "inertia_kgm2": {"xx": g.inertia[0], "yy": g.inertia[1], "zz": g.inertia[2]}},
+        "position_observer": {"k1": po.k1, "k2": po.k2, "k3": po.k3, "mu1": po.mu, "lambda1": po.lam,
+                              "y0": "error" if po.y0_error else "zero"},
+        "attitude_observer": {"k4": ao.k1, "k5": ao.k2, "k6": ao.k3, "mu2": ao.mu, "lambda2": ao.lam,
+                              "y0": "error" if ao.y0_error else "zero"},
+        "position_controller": {"alpha1": pc.alpha_s, "beta1": pc.beta_s, "alpha2": pc.alpha_r,
+                                "beta2": pc.beta_r, "m1": pc.m, "n1": pc.n, "p1": pc.p, "q1": pc.q,
+                                "boundary_layer_m": pc.boundary_layer},
+        "attitude_controller": {"alpha3": ac.alpha_s, "beta3": ac.beta_s, "alpha4": ac.alpha_r,
+                                "beta4": ac.beta_r, "m2": ac.m, "n2": ac.n, "p2": ac.p, "q2": ac.q,
+                                "boundary_layer_rad": ac.boundary_layer},
+        "rates": {"position_hz": g.pos_rate_hz, "attitude_hz": g.att_rate_hz},
+        "command_filter": {"omega_radps": g.filter_omega_radps, "zeta": g.filter_zeta},
+        "limits": {"max_tilt_deg": round(math.degrees(lim.max_tilt_rad), 9),
+                   "max_thrust_n": lim.max_thrust_n, "min_u3_mps2": lim.min_u3_mps2,
+                   "max_torque_nm": list(lim.max_torque_nm)},
+        "host": {"yaw_kp": g.yaw_kp, "max_yawrate_dps": round(math.degrees(g.max_yawrate_radps), 9)},
+        "disturbance_bounds": {"L1": L1, "L2": L2},
+    }
+    return d
+
+
+def dump_yaml(g: FtsmcGains, L1: float = 1.0, L2: float = 1.0, name: str = "",
+              description: str = "") -> str:
+    """A params file (YAML text) for ``g``."""
+    return yaml.safe_dump(gains_to_dict(g, L1, L2, name, description), sort_keys=False,
+                          allow_unicode=True)
+
+
+def _loc(err: dict) -> str:
+    return ".".join(str(x) for x in err.get("loc", ()))
+
+
+def parse(data: object, source: str = "<params>", strict: bool = False) -> LoadedParams:
+    """Validate an already-parsed YAML mapping (see :func:`load_params`)."""
+    if not isinstance(data, dict):
+        raise InputError(source, "", "expected a mapping with version: 1")
+    if "version" not in data:
+        raise InputError(source, "version", "missing (this schema is version: 1)")
+    if data.get("version") != SCHEMA_VERSION:
+        raise InputError(source, "version", f"unsupported version {data.get('version')!r} (expected 1)")
+    try:
+        m = ParamsFile.model_validate(data)
+    except ValidationError as exc:
+        e = exc.errors()[0]
+        raise InputError(source, _loc(e), e.get("msg", "invalid")) from None
+    g = to_gains(m)
+    L1, L2 = m.disturbance_bounds.L1, m.disturbance_bounds.L2
+    bad = tuple(f"{c.loop}: {c.name} ({c.expr})" for c in conditions(g, L1, L2) if not c.ok)
+    if bad:
+        msg = "gain conditions of Theorems 1–4 violated (L1={:g}, L2={:g}): {}".format(L1, L2, "; ".join(bad))
+        if strict:
+            loop, cond = bad[0].split(":", 1)
+            sym = cond.strip().split(" ")[0]
+            if sym in ("0", "sqrt(2"):
+                sym = cond.strip().split(" ")[2]
+            kind = "observer" if sym[0] in "kml" and sym[:2] not in ("m1", "m2") else "controller"
+            if sym.startswith("lambda") or sym.startswith("mu"):
+                kind = "observer"
+            raise InputError(source, f"{loop}_{kind}.{sym}", msg)
+        warnings.warn(f"{source}: {msg}", GainConditionWarning, stacklevel=3)
+    return LoadedParams(g, L1, L2, source, m.name, bad)
+
+
+def load_params(path: str | Path | None = None, strict: bool = False) -> LoadedParams:
+    """Read and validate a params file (default ``firmware_params/paper.yaml``)."""
+    path = Path(path) if path is not None else DEFAULT_PARAMS_PATH
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(str(path), "", exc.strerror or str(exc)) from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise InputError(str(path), "", f"not valid YAML: {exc}") from None
+    return parse(data, str(path), strict)
+
+
+def load_gains(path: str | Path | None = None, strict: bool = False) -> FtsmcGains:
+    """:func:`load_params` → its :class:`FtsmcGains`."""
+    return load_params(path, strict).gains
+
+
+# ------------------------------------------------------------------------------------------------
+# firmware parameter names
+# ------------------------------------------------------------------------------------------------
+
+FIRMWARE_NAMES: tuple[tuple[str, str], ...] = (
+    ("mass", "vehicle mass [kg]"),
+    ("ixx", "I_xx [kg m^2]"), ("iyy", "I_yy"), ("izz", "I_zz"),
+    ("k1", "k1"), ("k2", "k2"), ("k3", "k3"), ("mu1", "μ1"), ("lam1", "λ1"), ("y0Err1", "Y1(0)=e_v(0)"),
+    ("k4", "k4"), ("k5", "k5"), ("k6", "k6"), ("mu2", "μ2"), ("lam2", "λ2"), ("y0Err2", "Y2(0)=e_Ω(0)"),
+    ("a1", "α1"), ("b1", "β1"), ("a2", "α2"), ("b2", "β2"),
+    ("m1", "m1"), ("n1", "n1"), ("p1", "p1"), ("q1", "q1"), ("bl1", "boundary layer (25) [m]"),
+    ("a3", "α3"), ("b3", "β3"), ("a4", "α4"), ("b4", "β4"),
+    ("m2", "m2"), ("n2", "n2"), ("p2", "p2"), ("q2", "q2"), ("bl2", "boundary layer (43) [rad]"),
+    ("filtW", "Θ_d filter ω [rad/s]"), ("filtZeta", "Θ_d filter ζ"),
+    ("maxTilt", "max tilt [rad]"), ("maxThrust", "max thrust [N]"), ("minU3", "min ũ3 [m/s^2]"),
+    ("maxTx", "max |M_x| [N m]"), ("maxTy", "max |M_y| [N m]"), ("maxTz", "max |M_z| [N m]"),
+    ("ratePos", "position loop [Hz]"), ("rateAtt", "attitude loop [Hz]"),
+)
+"""Short names of group ``ctrlFtsmc`` (``group.name`` ≤ 24 characters) with their meaning."""
+
+
+def firmware_param_names(gains: FtsmcGains) -> dict[str, float]:
+    """``{"ctrlFtsmc.k1": 3.0, …}``: every gain under its firmware parameter name (one-to-one)."""
+    po, ao, pc, ac, lim = gains.pos_obs, gains.att_obs, gains.pos_smc, gains.att_smc, gains.limits
+    v = {
+        "mass": gains.mass_kg, "ixx": gains.inertia[0], "iyy": gains.inertia[1], "izz": gains.inertia[2],
+        "k1": po.k1, "k2": po.k2, "k3": po.k3, "mu1": po.mu, "lam1": po.lam, "y0Err1": float(po.y0_error),
+        "k4": ao.k1, "k5": ao.k2, "k6": ao.k3, "mu2": ao.mu, "lam2": ao.lam, "y0Err2": float(ao.y0_error),
+        "a1": pc.alpha_s, "b1": pc.beta_s, "a2": pc.alpha_r, "b2": pc.beta_r,
+        "m1": pc.m, "n1": pc.n, "p1": pc.p, "q1": pc.q, "bl1": pc.boundary_layer,
+        "a3": ac.alpha_s, "b3": ac.beta_s, "a4": ac.alpha_r, "b4": ac.beta_r,
+        "m2": ac.m, "n2": ac.n, "p2": ac.p, "q2": ac.q, "bl2": ac.boundary_layer,
+        "filtW": gains.filter_omega_radps, "filtZeta": gains.filter_zeta,
+        "maxTilt": lim.max_tilt_rad, "maxThrust": lim.max_thrust_n, "minU3": lim.min_u3_mps2,
+        "maxTx": lim.max_torque_nm[0], "maxTy": lim.max_torque_nm[1], "maxTz": lim.max_torque_nm[2],
+        "ratePos": gains.pos_rate_hz, "rateAtt": gains.att_rate_hz,
+    }
+    return {f"{FIRMWARE_GROUP}.{k}": float(v[k]) for k, _ in FIRMWARE_NAMES}
+
+
+def gains_from_firmware(values: dict[str, float], base: FtsmcGains | None = None) -> FtsmcGains:
+    """Inverse of :func:`firmware_param_names` (missing names keep ``base``'s values)."""
+    base = base if base is not None else FtsmcGains()
+    cur = firmware_param_names(base)
+    cur.update({k: float(v) for k, v in values.items() if k in cur})
+    v = {k.split(".", 1)[1]: x for k, x in cur.items()}
+    return FtsmcGains(
+        mass_kg=v["mass"], inertia=(v["ixx"], v["iyy"], v["izz"]), g=base.g,
+        pos_obs=ObserverGains(v["k1"], v["k2"], v["k3"], v["mu1"], v["lam1"], y0_error=v["y0Err1"] != 0),
+        att_obs=ObserverGains(v["k4"], v["k5"], v["k6"], v["mu2"], v["lam2"], y0_error=v["y0Err2"] != 0),
+        pos_smc=SmcGains(v["a1"], v["b1"], v["a2"], v["b2"], int(v["m1"]), int(v["n1"]), int(v["p1"]),
+                         int(v["q1"]), boundary_layer=v["bl1"]),
+        att_smc=SmcGains(v["a3"], v["b3"], v["a4"], v["b4"], int(v["m2"]), int(v["n2"]), int(v["p2"]),
+                         int(v["q2"]), boundary_layer=v["bl2"]),
+        limits=Limits(max_tilt_rad=v["maxTilt"], max_thrust_n=v["maxThrust"], min_u3_mps2=v["minU3"],
+                      max_torque_nm=(v["maxTx"], v["maxTy"], v["maxTz"]),
+                      max_tilt_meas_rad=base.limits.max_tilt_meas_rad),
+        filter_omega_radps=v["filtW"], filter_zeta=v["filtZeta"],
+        yaw_kp=base.yaw_kp, max_yawrate_radps=base.max_yawrate_radps,
+        pos_rate_hz=v["ratePos"], att_rate_hz=v["rateAtt"],
+    )
+
+
+def firmware_values(path: str | Path) -> dict[str, float]:
+    """Firmware name → value for a params file (used by ``cfctl params push``)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GainConditionWarning)
+        return firmware_param_names(load_params(path).gains)
