@@ -1,0 +1,70 @@
+"""`cfctl scan` and `cfctl params push|pull|diff` against the UDP server (fake vehicle)."""
+
+from __future__ import annotations
+
+import pytest
+import yaml
+
+from cfctl.cli import main
+from cfctl.scan import scan
+from sitl.server import CrtpServer
+from tests.crtp_fake import FakeVehicle
+
+SCAN_TEST_PORT = 19858
+
+
+@pytest.fixture
+def server():
+    with CrtpServer(port=0, vehicle_factory=lambda i: FakeVehicle()) as srv:
+        yield srv
+
+
+def test_scan_finds_virtual_crazyflies(capsys):
+    try:
+        srv = CrtpServer(port=SCAN_TEST_PORT, count=2, vehicle_factory=lambda i: FakeVehicle()).start()
+    except OSError:
+        pytest.skip(f"UDP ports {SCAN_TEST_PORT}-{SCAN_TEST_PORT + 1} busy")
+    try:
+        uris = [f.uri for f in scan()]
+        assert f"udp://127.0.0.1:{SCAN_TEST_PORT}" in uris
+        assert f"udp://127.0.0.1:{SCAN_TEST_PORT + 1}" in uris
+        assert main(["scan"]) == 0
+        out = capsys.readouterr().out.split()
+        assert f"udp://127.0.0.1:{SCAN_TEST_PORT}" in out
+    finally:
+        srv.stop()
+
+
+def test_scan_probe_does_not_steal_the_connection(server):
+    from cfctl.link.cflib_link import CflibLink
+
+    with CflibLink(server.uris[0]) as link:
+        import socket
+
+        probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        probe.settimeout(0.1)
+        probe.sendto(b"\xff", ("127.0.0.1", server.ports[0]))
+        assert probe.recv(64) == b"\xff"
+        probe.close()
+        link.sleep_until(link.now() + 0.3)
+        assert link.health().telemetry_age_s < 0.1
+
+
+def test_params_push_diff_pull(server, tmp_path, capsys):
+    uri = server.uris[0]
+    path = tmp_path / "p.yaml"
+    path.write_text(yaml.safe_dump({"ptest": {"u8": 17, "f": 0.25}, "ptest.i16": -12}))
+    assert main(["params", "diff", str(path), "--uri", uri]) == 1
+    assert main(["params", "push", str(path), "--uri", uri]) == 0
+    vehicle = server.vehicles[0]
+    assert vehicle.param_values["ptest.u8"] == 17 and vehicle.param_values["ptest.i16"] == -12
+    assert main(["params", "diff", str(path), "--uri", uri]) == 0
+    vehicle.param_values["ptest.u8"] = 3
+    assert main(["params", "pull", str(path), "--uri", uri]) == 0
+    assert yaml.safe_load(path.read_text())["ptest"]["u8"] == 3
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump({"ptest.ro": 1}))
+    assert main(["params", "push", str(bad), "--uri", uri]) == 1
+    assert "ptest.ro" in capsys.readouterr().err
+    bad.write_text("just text")
+    assert main(["params", "push", str(bad), "--uri", uri]) == 2
