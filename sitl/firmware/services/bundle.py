@@ -33,6 +33,7 @@ class FirmwareServices:
         self.mem = mem.MemService(_sender(router, mem.PORT))
         self.console = console.ConsoleService(_sender(router, console.PORT))
         self.link.on_source_request = self.console.print_banner
+        self._hook_supervisor(getattr(vcf, "supervisor", None))
         for port, service in ((link.PORT, self.link), (platform.PORT, self.platform),
                               (log.PORT, self.log), (param.PORT, self.param),
                               (mem.PORT, self.mem), (console.PORT, self.console)):
@@ -42,6 +43,13 @@ class FirmwareServices:
         self.rx_packets = 0
         if "radio.isConnected" not in vcf.log:
             vcf.log.add("radio", "isConnected", LOG_UINT8, lambda: int(self.connected))
+
+    def _hook_supervisor(self, sup) -> None:
+        """Route the deprecated platform arm/crash-recovery commands to the vehicle's supervisor."""
+        if sup is None or not hasattr(sup, "request_arming"):
+            return
+        self.platform.arm = lambda do_arm: (sup.request_arming(self.vcf.t_ms, do_arm), bool(sup.armed))
+        self.platform.crash_recovery = lambda: (sup.request_crash_recovery(), not sup.crashed)
 
     def receive(self, header: int, payload: bytes) -> None:
         """Deliver one packet from the host; never raises (a bad packet is dropped)."""
