@@ -1,0 +1,106 @@
+"""Flights through unmodified cflib against `cfctl sitl serve`'s virtual Crazyflie (real physics)."""
+
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+
+import pytest
+
+from cfctl.link.base import SUP_CAN_FLY, SUP_FLYING, SUP_LOCKED, AttitudeCommand
+from cfctl.link.cflib_link import CflibLink
+from sitl.server import CrtpServer
+
+pytest.importorskip("sitl.vehicle", reason="needs the real VirtualCrazyflie")
+
+
+@pytest.fixture
+def server():
+    with CrtpServer(port=0) as srv:
+        yield srv
+
+
+def _hold(link: CflibLink, seconds: float, send, rate_hz: float = 50.0) -> None:
+    """Call ``send()`` at ``rate_hz`` for ``seconds`` on the link's clock."""
+    t = link.now()
+    end = t + seconds
+    while t < end:
+        send()
+        t += 1.0 / rate_hz
+        link.sleep_until(t)
+
+
+def _wait(link: CflibLink, seconds: float) -> None:
+    link.sleep_until(link.now() + seconds)
+
+
+def test_position_setpoints_move_the_drone(server):
+    with CflibLink(server.uris[0]) as link:
+        _hold(link, 4.0, lambda: link.send_position(0.3, -0.2, 0.5, 0.0))
+        s = link.state()
+        assert (s.x_m, s.y_m, s.z_m) == pytest.approx((0.3, -0.2, 0.5), abs=0.1)
+        assert s.supervisor_info & SUP_FLYING
+
+
+def test_high_level_takeoff_and_land(server):
+    with CflibLink(server.uris[0]) as link:
+        link.takeoff(0.6, 1.5)
+        _wait(link, 2.5)
+        assert link.state().z_m == pytest.approx(0.6, abs=0.08)
+        link.land(0.0, 1.5)
+        _wait(link, 2.5)
+        assert link.state().z_m < 0.08
+
+
+def test_two_drones_fly_at_once():
+    with CrtpServer(port=0, count=2) as srv:
+        links = [CflibLink(uri) for uri in srv.uris]
+        try:
+            for link, h in zip(links, (0.4, 0.8), strict=True):
+                link.takeoff(h, 1.5)
+            _wait(links[0], 2.5)
+            z = [link.state().z_m for link in links]
+            assert z == pytest.approx([0.4, 0.8], abs=0.08)
+        finally:
+            for link in links:
+                link.close()
+
+
+def test_watchdog_levels_then_locks(server):
+    with CflibLink(server.uris[0]) as link:
+        _hold(link, 3.0, lambda: link.send_position(0.0, 0.0, 0.5, 0.0))
+        tilt = AttitudeCommand(roll_rad=math.radians(8), pitch_rad=0.0, yawrate_radps=0.0,
+                               thrust_n=0.30)
+        _hold(link, 0.3, lambda: link.send_attitude(tilt))
+        assert abs(link.state().roll_rad) > math.radians(3)
+        t_stop = link.now()
+        link.sleep_until(t_stop + 1.0)  # > 0.5 s: level-out, still flying
+        s = link.state()
+        assert abs(s.roll_rad) < math.radians(2)
+        info = link.supervisor_info()
+        assert info & SUP_FLYING and not info & SUP_LOCKED
+        link.sleep_until(t_stop + 2.4)  # > 2 s: motors off, locked
+        info = link.supervisor_info()
+        assert info & SUP_LOCKED and not info & SUP_CAN_FLY
+        link.sleep_until(t_stop + 2.6)
+        assert link.state().motor_cmd == (0, 0, 0, 0)
+
+
+def test_cli_serve_until_sigint():
+    proc = subprocess.Popen([sys.executable, "-m", "cfctl", "sitl", "serve", "--port", "0"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        uri = proc.stdout.readline().strip()
+        assert uri.startswith("udp://127.0.0.1:")
+        with CflibLink(uri) as link:
+            assert link.state() is not None
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(5) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
