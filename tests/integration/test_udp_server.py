@@ -1,0 +1,84 @@
+"""The UDP transport itself: probe answers, framing, pacing in firmware time, shutdown."""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import pytest
+
+from sitl.server import CrtpServer
+from tests.crtp_fake import FakeVehicle
+
+
+def _client(port: int) -> socket.socket:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.connect(("127.0.0.1", port))  # like cflib: only datagrams from the server's port arrive
+    s.settimeout(0.5)
+    return s
+
+
+@pytest.fixture
+def server(request):
+    factor = getattr(request, "param", 1.0)
+    with CrtpServer(port=0, count=2, realtime_factor=factor,
+                    vehicle_factory=lambda i: FakeVehicle()) as srv:
+        yield srv
+
+
+def test_probe_answered_fast_on_every_port(server):
+    for port in server.ports:
+        s = _client(port)
+        t0 = time.monotonic()
+        s.send(b"\xff")
+        assert s.recv(64) == b"\xff"
+        assert time.monotonic() - t0 < 0.1
+        s.close()
+    assert server.ports[1] != server.ports[0]
+
+
+def test_reply_from_same_port_to_latest_client(server):
+    a, b = _client(server.ports[0]), _client(server.ports[0])
+    a.send(b"\xdd\x00")
+    assert a.recv(64)[:2] == b"\xdd\x00"
+    b.send(b"\xdd\x00")
+    assert b.recv(64)[:2] == b"\xdd\x00"
+    a.close()
+    b.close()
+
+
+def test_oversized_and_empty_datagrams_dropped(server):
+    s = _client(server.ports[0])
+    s.send(b"\xdd" + bytes(31))
+    s.send(b"")
+    s.send(b"\xdd\x00")
+    assert s.recv(64)[:2] == b"\xdd\x00"
+    assert server.endpoints[0].dropped_datagrams >= 2
+    s.close()
+
+
+@pytest.mark.parametrize("server", [2.0], indirect=True)
+def test_log_period_is_firmware_time(server):
+    s = _client(server.ports[0])
+    s.send(bytes([0x5D, 6, 1, 7, 0, 0]))  # create block 1: first log variable as float
+    assert s.recv(64) == bytes([0x5D, 6, 1, 0])
+    s.send(bytes([0x5D, 3, 1, 1]))  # start, 10 ms firmware period
+    stamps = []
+    t_end = time.monotonic() + 0.5
+    while time.monotonic() < t_end:
+        d = s.recv(64)
+        if d[0] & 0xF3 == 0x52:
+            stamps.append((time.monotonic(), int.from_bytes(d[2:5], "little")))
+    s.close()
+    rate = (len(stamps) - 1) / (stamps[-1][0] - stamps[0][0])
+    assert 180 < rate < 220, rate  # 100 Hz in firmware time at 2x real time
+    assert {b[1] - a[1] for a, b in zip(stamps, stamps[1:], strict=False)} == {10}
+
+
+def test_stop_releases_ports():
+    srv = CrtpServer(port=0, vehicle_factory=lambda i: FakeVehicle()).start()
+    port = srv.ports[0]
+    srv.stop()
+    assert not srv.running
+    again = CrtpServer(port=port, vehicle_factory=lambda i: FakeVehicle()).start()
+    again.stop()
