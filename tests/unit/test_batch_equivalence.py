@@ -1,0 +1,144 @@
+"""The batched simulator and vectorised cascade against the scalar reference, vehicle by vehicle."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from cfctl.control.cascade import Cascade
+from cfctl.control.gains import IDEAL_LIMITS, FtsmcGains
+from cfctl.control.ideal import IdealParams as ScalarIdealParams
+from cfctl.control.ideal import rk4_step
+from cfctl.control.types import Measurement, Reference
+from sitl.batch import (
+    BatchCascade,
+    BatchReference,
+    BatchSim,
+    Cf2Batch,
+    IdealBatch,
+    SineDisturbance,
+)
+
+N = 6
+DURATION = 2.0
+
+
+def _initial(n: int, seed: int = 3) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    X = np.zeros((12, n))
+    X[0:3] = rng.uniform(-1.0, 1.0, (3, n))
+    X[3:6] = rng.uniform(-3.0, 3.0, (3, n))
+    X[6:8] = rng.uniform(-0.3, 0.3, (2, n))
+    X[8] = rng.uniform(-0.5, 0.5, n)
+    X[9:12] = rng.uniform(-1.0, 1.0, (3, n))
+    return X
+
+
+def _scalar_run(gains, x0, p_d, dist, steps, dt=1e-3):
+    casc = Cascade(gains, tick_hz=1.0 / dt, pos_rate_hz=1.0 / dt, att_rate_hz=1.0 / dt)
+    par = ScalarIdealParams(gains.mass_kg, gains.inertia, gains.g)
+    x = list(x0)
+    ref = Reference(tuple(p_d))
+    t = 0.0
+    for _ in range(steps):
+        meas = Measurement(tuple(x[0:3]), tuple(x[3:6]), tuple(x[6:9]), tuple(x[9:12]))
+        out = casc.step(ref, meas)
+        x = rk4_step(x, t, dt, out.thrust_n, out.torque, dist, par)
+        t += dt
+    return np.array(x), casc
+
+
+@pytest.mark.parametrize("disturbed", [False, True])
+def test_ideal_batch_matches_scalar_reference(disturbed):
+    gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
+    X0 = _initial(N)
+    rng = np.random.default_rng(7)
+    dist = SineDisturbance(phases=rng.uniform(0, 2 * math.pi, (6, N))) if disturbed else None
+    p_d = np.array([[0.2], [-0.1], [1.0]])
+    plant = IdealBatch(N, disturbance=dist)
+    plant.X[...] = X0
+    sim = BatchSim(plant, gains, BatchReference.hold(p_d))
+    steps = int(DURATION * 1000)
+    sim.run(DURATION)
+    assert not sim.failed.any()
+    for i in range(N):
+        d = dist.scalar(i) if dist else (lambda t: ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)))
+        x_ref, casc = _scalar_run(gains, X0[:, i], p_d[:, 0], d, steps)
+        np.testing.assert_allclose(plant.X[:, i], x_ref, rtol=1e-9, atol=1e-11)
+        np.testing.assert_allclose(sim.cascade.pos.DH[:, i], casc.pos_state.obs.d_hat,
+                                   rtol=1e-9, atol=1e-11)
+        np.testing.assert_allclose(sim.cascade.att.Y[:, i], casc.att_state.obs.y,
+                                   rtol=1e-9, atol=1e-11)
+
+
+def test_flight_limits_match_scalar_reference():
+    """Default (flight) limits: tilt, thrust and torque saturation active on some vehicles."""
+    gains = FtsmcGains()
+    X0 = _initial(N, seed=11)
+    X0[0:3] *= 2.0
+    p_d = np.array([[0.0], [0.0], [1.0]])
+    plant = IdealBatch(N)
+    plant.X[...] = X0
+    sim = BatchSim(plant, gains, BatchReference.hold(p_d))
+    sim.run(0.5)
+    for i in range(N):
+        x_ref, _ = _scalar_run(gains, X0[:, i], p_d[:, 0],
+                               lambda t: ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), 500)
+        np.testing.assert_allclose(plant.X[:, i], x_ref, rtol=1e-9, atol=1e-11)
+
+
+def test_single_loop_rates_match_cascade_dividers():
+    """Position loop at 100 Hz, attitude at 500 Hz on a 1 kHz tick, as the onboard cascade."""
+    gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
+    X0 = _initial(3, seed=5)
+    p_d = np.array([0.0, 0.0, 0.5])
+    plant = IdealBatch(3)
+    plant.X[...] = X0
+    bc = BatchCascade(gains, 3, 1000.0, 100.0, 500.0)
+    ref = BatchReference.hold(p_d)
+    cascades = [Cascade(gains, 1000.0, 100.0, 500.0) for _ in range(3)]
+    xs = [list(X0[:, i]) for i in range(3)]
+    par = ScalarIdealParams(gains.mass_kg, gains.inertia, gains.g)
+    nod = lambda t: ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0))  # noqa: E731
+    t = 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for _ in range(300):
+            S, C = plant.trig()
+            u1, M = bc.step(plant.X, S, C, ref)
+            for i in range(3):
+                x = xs[i]
+                out = cascades[i].step(Reference(tuple(p_d)), Measurement(
+                    tuple(x[0:3]), tuple(x[3:6]), tuple(x[6:9]), tuple(x[9:12])))
+                assert out.thrust_n == pytest.approx(u1[i], rel=1e-9, abs=1e-12)
+                np.testing.assert_allclose(M[:, i], out.torque, rtol=1e-8, atol=1e-13)
+                xs[i] = rk4_step(x, t, 1e-3, out.thrust_n, out.torque, nod, par)
+            plant.step(1e-3, u1, M)
+            t += 1e-3
+    for i in range(3):
+        np.testing.assert_allclose(plant.X[:, i], xs[i], rtol=1e-9, atol=1e-11)
+
+
+def test_cf2_model_saturates_and_hovers():
+    n = 4
+    plant = Cf2Batch(n)
+    # hover command: all motors at m g / 4, no torque → stays put
+    u1 = np.full(n, plant.params.mass_kg * plant.params.g)
+    for _ in range(100):
+        plant.step(1e-3, u1, np.zeros((3, n)))
+    np.testing.assert_allclose(plant.X[5], 0.0, atol=1e-12)
+    # a huge thrust request saturates at 4 × 0.12 N
+    for _ in range(2000):
+        plant.step(1e-3, np.full(n, 10.0), np.zeros((3, n)))
+    np.testing.assert_allclose(plant.forces.sum(axis=0), 0.48, rtol=1e-6)
+    assert plant.saturated.all()
+    # mixer round trip: u1, M → forces → u1, M (inside the limits)
+    M = np.array([[1e-4], [-2e-4], [1e-5]]) * np.ones((3, n))
+    f = plant.mix(np.full(n, 0.3), M).copy()
+    a, k = plant.params.lever_m, plant.params.yaw_torque_ratio_m
+    np.testing.assert_allclose(f.sum(axis=0), 0.3)
+    np.testing.assert_allclose(a * (f[2] + f[3] - f[0] - f[1]), M[0])
+    np.testing.assert_allclose(a * (f[1] + f[2] - f[0] - f[3]), M[1])
+    np.testing.assert_allclose(k * (f[1] + f[3] - f[0] - f[2]), M[2])
