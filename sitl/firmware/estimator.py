@@ -1,0 +1,139 @@
+"""State estimate and IMU readings the emulated firmware uses, in firmware units.
+
+By default the estimate is the true rigid-body state (a perfect estimator). Options (seeded):
+
+* ``noise`` scale s ≥ 0: white Gaussian noise with σ = s × (position 5 mm, velocity 0.02 m/s,
+  roll/pitch 0.2°, yaw 0.5°, gyro 0.5 °/s, accelerometer 0.01 g);
+* ``latency_ms``: the estimate and IMU lag the truth by that many ticks.
+
+Firmware conventions: attitude in degrees with the legacy pitch sign (``pitch`` = −θ), yaw
+wrapped to ±180°; ``gyro_*`` right-handed body rates [deg/s]; ``acc_*`` body specific force [g];
+``ax/ay/az`` world acceleration [g] without gravity.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from collections import deque
+
+from cfctl.units import quaternion_from_euler
+from sitl.dynamics import RigidBody
+
+RAD2DEG = 180.0 / math.pi
+NOISE_SIGMA = {"pos": 0.005, "vel": 0.02, "rp": 0.2, "yaw": 0.5, "gyro": 0.5, "acc": 0.01}
+"""Standard deviations at ``noise = 1`` (m, m/s, deg, deg, deg/s, g)."""
+
+
+def specific_force(body: RigidBody, d1: tuple[float, float, float], g: float) -> tuple[float, float, float]:
+    """Body-frame specific force [m/s²]: thrust/m along body z plus D1 rotated into the body.
+
+    At rest on the floor it is the reaction to gravity, R^T (0, 0, g).
+    """
+    sph, cph = math.sin(body.ph), math.cos(body.ph)
+    sth, cth = math.sin(body.th), math.cos(body.th)
+    sps, cps = math.sin(body.ps), math.cos(body.ps)
+    if body.on_ground:
+        wx, wy, wz = 0.0, 0.0, g
+        fz = 0.0
+    else:
+        wx, wy, wz = d1
+        fz = body.fz_body
+    # R^T w with R = Rz(ψ) Ry(θ) Rx(φ) (paper's R)
+    bx = cth * cps * wx + cth * sps * wy - sth * wz
+    by = (sph * sth * cps - cph * sps) * wx + (cph * cps + sph * sth * sps) * wy + sph * cth * wz
+    bz = (cph * sth * cps + sph * sps) * wx + (cph * sth * sps - sph * cps) * wy + cph * cth * wz
+    return bx, by, bz + fz
+
+
+class Estimator:
+    """Firmware-unit view of the vehicle, refreshed at most once per tick."""
+
+    def __init__(self, body: RigidBody, g: float, noise: float = 0.0, latency_ms: int = 0,
+                 seed: int = 0) -> None:
+        self._body = body
+        self._g = g
+        self.noise = noise
+        self.latency_ms = latency_ms
+        self._rng = random.Random(seed ^ 0x5EED)
+        self._hist: deque = deque(maxlen=latency_ms + 1)
+        self.d1 = (0.0, 0.0, 0.0)
+        """Disturbance D1 of the current tick [m/s²] (set by the vehicle)."""
+        self.tick = -1
+        self.x = self.y = self.z = self.vx = self.vy = self.vz = 0.0
+        self.roll = self.pitch = self.yaw = 0.0
+        self.gyro_x = self.gyro_y = self.gyro_z = 0.0
+        self._truth = None
+        self.update(0)
+
+    def record(self) -> None:
+        """Store this tick's truth (needed every tick only when latency is simulated)."""
+        b = self._body
+        sf = specific_force(b, self.d1, self._g) if self.latency_ms else None
+        self._hist.append((b.x, b.y, b.z, b.vx, b.vy, b.vz, b.ph, b.th, b.ps, b.p, b.q, b.r, sf))
+
+    def update(self, tick: int) -> None:
+        """Refresh the estimate for ``tick`` (no-op if already done)."""
+        if tick == self.tick:
+            return
+        self.tick = tick
+        if self.latency_ms and self._hist:
+            s = self._hist[0]
+        else:
+            b = self._body
+            s = (b.x, b.y, b.z, b.vx, b.vy, b.vz, b.ph, b.th, b.ps, b.p, b.q, b.r, None)
+        self._truth = s
+        x, y, z, vx, vy, vz, ph, th, ps, p, q, r, _ = s
+        yaw = ps * RAD2DEG
+        if yaw > 180.0 or yaw <= -180.0:
+            yaw = math.remainder(yaw, 360.0)
+        roll, pitch = ph * RAD2DEG, -th * RAD2DEG
+        gx, gy, gz = p * RAD2DEG, q * RAD2DEG, r * RAD2DEG
+        if self.noise:
+            n, gs = self.noise, self._rng.gauss
+            sp, sv = NOISE_SIGMA["pos"] * n, NOISE_SIGMA["vel"] * n
+            sa, sy, sg = NOISE_SIGMA["rp"] * n, NOISE_SIGMA["yaw"] * n, NOISE_SIGMA["gyro"] * n
+            x += gs(0.0, sp)
+            y += gs(0.0, sp)
+            z += gs(0.0, sp)
+            vx += gs(0.0, sv)
+            vy += gs(0.0, sv)
+            vz += gs(0.0, sv)
+            roll += gs(0.0, sa)
+            pitch += gs(0.0, sa)
+            yaw += gs(0.0, sy)
+            gx += gs(0.0, sg)
+            gy += gs(0.0, sg)
+            gz += gs(0.0, sg)
+        self.x, self.y, self.z, self.vx, self.vy, self.vz = x, y, z, vx, vy, vz
+        self.roll, self.pitch, self.yaw = roll, pitch, yaw
+        self.gyro_x, self.gyro_y, self.gyro_z = gx, gy, gz
+
+    def quaternion(self) -> tuple[float, float, float, float]:
+        """Attitude quaternion (x, y, z, w), right-handed (not pitch-inverted)."""
+        return quaternion_from_euler(math.radians(self.roll), -math.radians(self.pitch),
+                                     math.radians(self.yaw))
+
+    def acc_body(self) -> tuple[float, float, float]:
+        """Accelerometer: body specific force [g]."""
+        s = self._truth
+        sf = s[12] if s is not None and s[12] is not None else specific_force(self._body, self.d1, self._g)
+        g = self._g
+        ax, ay, az = sf[0] / g, sf[1] / g, sf[2] / g
+        if self.noise:
+            sa = NOISE_SIGMA["acc"] * self.noise
+            ax += self._rng.gauss(0.0, sa)
+            ay += self._rng.gauss(0.0, sa)
+            az += self._rng.gauss(0.0, sa)
+        return ax, ay, az
+
+    def acc_world(self) -> tuple[float, float, float]:
+        """World acceleration [g] without gravity (``stateEstimate.ax/ay/az``)."""
+        bx, by, bz = self.acc_body()
+        ph, th, ps = math.radians(self.roll), -math.radians(self.pitch), math.radians(self.yaw)
+        sph, cph, sth, cth = math.sin(ph), math.cos(ph), math.sin(th), math.cos(th)
+        sps, cps = math.sin(ps), math.cos(ps)
+        wx = cth * cps * bx + (cps * sph * sth - cph * sps) * by + (sph * sps + cph * cps * sth) * bz
+        wy = cth * sps * bx + (cph * cps + sph * sth * sps) * by + (cph * sth * sps - cps * sph) * bz
+        wz = -sth * bx + cth * sph * by + cph * cth * bz
+        return wx, wy, wz - 1.0

@@ -1,0 +1,295 @@
+"""The stock cascaded PID controller (FW ``pid.c``, ``attitude_pid_controller.c``,
+``position_controller_pid.c``, ``controller_pid.c``; model doc §3).
+
+Timing: on every even tick (500 Hz, dt 0.002 s) the yaw target is updated and the attitude and
+rate PIDs run; on ticks ≡ 0 mod 10 (100 Hz, dt 0.01 s) the position/velocity PIDs run first.
+Units are the firmware's: degrees, deg/s, m, m/s, legacy pitch (positive = nose up); the rate loop
+reads gyro (x, −y, z) and its outputs are int16 motor differentials, yaw sign-flipped.
+"""
+
+from __future__ import annotations
+
+import math
+
+from sitl.firmware.types import StabMode
+
+ATTITUDE_DT = 0.002
+POSITION_DT = 0.01
+
+
+class Lpf2p:
+    """Second-order Butterworth low-pass (FW ``filter.c`` ``lpf2pApply``)."""
+
+    __slots__ = ("b0", "b1", "b2", "a1", "a2", "d1", "d2")
+
+    def __init__(self, sample_hz: float, cutoff_hz: float) -> None:
+        fr = sample_hz / cutoff_hz
+        ohm = math.tan(math.pi / fr)
+        c = 1.0 + 2.0 * math.cos(math.pi / 4.0) * ohm + ohm * ohm
+        self.b0 = ohm * ohm / c
+        self.b1 = 2.0 * self.b0
+        self.b2 = self.b0
+        self.a1 = 2.0 * (ohm * ohm - 1.0) / c
+        self.a2 = (1.0 - 2.0 * math.cos(math.pi / 4.0) * ohm + ohm * ohm) / c
+        self.d1 = self.d2 = 0.0
+
+    def apply(self, x: float) -> float:
+        d0 = x - self.d1 * self.a1 - self.d2 * self.a2
+        if not math.isfinite(d0):
+            d0 = x
+        y = d0 * self.b0 + self.d1 * self.b1 + self.d2 * self.b2
+        self.d2, self.d1 = self.d1, d0
+        return y
+
+    def reset(self) -> None:
+        self.d1 = self.d2 = 0.0
+
+
+def wrap180(a: float) -> float:
+    """Wrap an angle [deg] to (−180, 180] like the firmware's ``capAngle``."""
+    if a > 180.0:
+        a -= 360.0 * math.ceil((a - 180.0) / 360.0)
+    elif a < -180.0:
+        a += 360.0 * math.ceil((-180.0 - a) / 360.0)
+    return a
+
+
+class Pid:
+    """FW ``PidObject``: P on error, D on measurement (≥ 2024.10), clamped I, feed-forward."""
+
+    __slots__ = ("kp", "ki", "kd", "kff", "i_limit", "output_limit", "dt", "desired", "error",
+                 "prev_measured", "integ", "deriv", "out_p", "out_i", "out_d", "out_ff", "lpf")
+
+    def __init__(self, kp: float, ki: float, kd: float, dt: float, i_limit: float = 5000.0,
+                 output_limit: float = 0.0, kff: float = 0.0, lpf_hz: float = 0.0) -> None:
+        self.kp, self.ki, self.kd, self.kff = kp, ki, kd, kff
+        self.i_limit, self.output_limit, self.dt = i_limit, output_limit, dt
+        self.desired = self.error = self.prev_measured = self.integ = self.deriv = 0.0
+        self.out_p = self.out_i = self.out_d = self.out_ff = 0.0
+        self.lpf = Lpf2p(1.0 / dt, lpf_hz) if lpf_hz > 0.0 else None
+
+    def update(self, measured: float, is_yaw: bool = False) -> float:
+        """One update with the current ``desired``; returns the (clamped) output."""
+        e = self.desired - measured
+        dm = measured - self.prev_measured
+        if is_yaw:
+            e = wrap180(e)
+            dm = wrap180(dm)
+        self.error = e
+        self.out_p = self.kp * e
+        deriv = dm / self.dt
+        if self.lpf is not None:
+            deriv = self.lpf.apply(deriv)
+        self.deriv = deriv
+        self.out_d = -self.kd * deriv
+        integ = self.integ + e * self.dt
+        lim = self.i_limit
+        if lim != 0.0:
+            integ = lim if integ > lim else (-lim if integ < -lim else integ)
+        self.integ = integ
+        self.out_i = self.ki * integ
+        self.out_ff = self.kff * self.desired
+        out = self.out_p + self.out_d + self.out_i + self.out_ff
+        ol = self.output_limit
+        if ol != 0.0:
+            out = ol if out > ol else (-ol if out < -ol else out)
+        self.prev_measured = measured
+        return out
+
+    def reset(self, measured: float) -> None:
+        self.error = self.integ = self.deriv = 0.0
+        self.prev_measured = measured
+        if self.lpf is not None:
+            self.lpf.reset()
+
+
+def _sat16(x: float) -> int:
+    """``saturateSignedInt16``: clamp to ±32767 and truncate toward zero."""
+    if x > 32767.0:
+        return 32767
+    if x < -32767.0:
+        return -32767
+    return int(x)
+
+
+PID_PARAMS = (
+    # (firmware group, name prefix, PidController attribute): params <prefix>_kp/_ki/_kd/_kff
+    ("pid_rate", "roll", "roll_rate"), ("pid_rate", "pitch", "pitch_rate"),
+    ("pid_rate", "yaw", "yaw_rate"),
+    ("pid_attitude", "roll", "pid_roll"), ("pid_attitude", "pitch", "pid_pitch"),
+    ("pid_attitude", "yaw", "pid_yaw"),
+)
+"""Attitude/rate gains: ``pid_rate.roll_kp`` etc. (FW ``attitude_pid_controller.c``)."""
+
+POS_PARAMS = (
+    # (firmware group, name prefix, attribute): params <prefix>Kp/Ki/Kd/Kff
+    ("posCtlPid", "x", "pos_x"), ("posCtlPid", "y", "pos_y"), ("posCtlPid", "z", "pos_z"),
+    ("velCtlPid", "vx", "vel_x"), ("velCtlPid", "vy", "vel_y"), ("velCtlPid", "vz", "vel_z"),
+)
+"""Position/velocity gains: ``posCtlPid.xKp``, ``velCtlPid.vzKi`` … (FW ``position_controller_pid.c``)."""
+
+
+class PidController:
+    """Stock PID controller (``controllerPid``), legacy control output.
+
+    After `update` the outputs are in ``roll``, ``pitch``, ``yaw`` (int16, yaw already negated)
+    and ``thrust`` (0…65535).
+    """
+
+    def __init__(self) -> None:
+        a = ATTITUDE_DT
+        self.roll_rate = Pid(250.0, 500.0, 2.5, a, i_limit=33.3)
+        self.pitch_rate = Pid(250.0, 500.0, 2.5, a, i_limit=33.3)
+        self.yaw_rate = Pid(120.0, 16.7, 0.0, a, i_limit=166.7)
+        self.pid_roll = Pid(6.0, 3.0, 0.0, a, i_limit=20.0)
+        self.pid_pitch = Pid(6.0, 3.0, 0.0, a, i_limit=20.0)
+        self.pid_yaw = Pid(6.0, 1.0, 0.35, a, i_limit=360.0)
+        p = POSITION_DT
+        self.pos_x = Pid(2.0, 0.0, 0.0, p, lpf_hz=20.0)
+        self.pos_y = Pid(2.0, 0.0, 0.0, p, lpf_hz=20.0)
+        self.pos_z = Pid(2.0, 0.5, 0.0, p, lpf_hz=20.0)
+        self.vel_x = Pid(25.0, 1.0, 0.0, p, lpf_hz=20.0)
+        self.vel_y = Pid(25.0, 1.0, 0.0, p, lpf_hz=20.0)
+        self.vel_z = Pid(25.0, 15.0, 0.0, p, lpf_hz=20.0)
+        self.thrust_base = 36000.0
+        self.thrust_min = 20000.0
+        self.thrust_scale = 1000.0
+        self.xy_vel_max = 1.0
+        self.z_vel_max = 1.0
+        self.vel_max_overhead = 1.10
+        self.rp_limit = 20.0
+        self.rp_limit_overhead = 1.10
+        self.init()
+
+    def init(self) -> None:
+        """``controllerPidInit``: zero all state."""
+        for pid in self.all_pids():
+            pid.reset(0.0)
+            pid.integ = 0.0
+            pid.desired = 0.0
+        self.att_roll = self.att_pitch = self.att_yaw = 0.0
+        """Attitude targets [deg] (``attitudeDesired``)."""
+        self.rate_roll = self.rate_pitch = self.rate_yaw = 0.0
+        """Rate targets [deg/s] (``rateDesired``)."""
+        self.actuator_thrust = 0.0
+        self.roll = self.pitch = self.yaw = 0
+        self.thrust = 0.0
+        self._mode_key: tuple[int, ...] | None = None
+        self.vel_sp = (0.0, 0.0, 0.0)
+
+    def all_pids(self) -> tuple[Pid, ...]:
+        return (self.roll_rate, self.pitch_rate, self.yaw_rate, self.pid_roll, self.pid_pitch,
+                self.pid_yaw,
+                self.pos_x, self.pos_y, self.pos_z, self.vel_x, self.vel_y, self.vel_z)
+
+    def reset_all(self, est) -> None:
+        """Reset every PID to the current estimate (zero thrust or setpoint mode change)."""
+        self.roll_rate.reset(est.gyro_x)
+        self.pitch_rate.reset(-est.gyro_y)
+        self.yaw_rate.reset(est.gyro_z)
+        self.pid_roll.reset(est.roll)
+        self.pid_pitch.reset(est.pitch)
+        self.pid_yaw.reset(est.yaw)
+        self.pos_x.reset(est.x)
+        self.pos_y.reset(est.y)
+        self.pos_z.reset(est.z)
+        self.vel_x.reset(est.vx)
+        self.vel_y.reset(est.vy)
+        self.vel_z.reset(est.vz)
+
+    def update(self, sp, est, tick: int) -> None:
+        """``controllerPid`` for one tick. ``sp`` a `Setpoint`, ``est`` the estimator (firmware units)."""
+        mode = sp.mode
+        key = (mode.x, mode.y, mode.z, mode.roll, mode.pitch, mode.yaw, mode.quat)
+        if key != self._mode_key:
+            if self._mode_key is not None:
+                self.reset_all(est)
+            self._mode_key = key
+        if tick % 2 == 0:
+            if mode.yaw == StabMode.VELOCITY:
+                self.att_yaw = wrap180(self.att_yaw + sp.attitude_rate.yaw * ATTITUDE_DT)
+            elif mode.yaw == StabMode.ABS:
+                self.att_yaw = sp.attitude.yaw
+            elif mode.quat == StabMode.ABS:
+                q = sp.attitude_quaternion
+                self.att_yaw = math.degrees(math.atan2(2.0 * (q.w * q.z + q.x * q.y),
+                                                       1.0 - 2.0 * (q.y * q.y + q.z * q.z)))
+            self.att_yaw = wrap180(self.att_yaw)
+            if tick % 10 == 0:
+                self._position(sp, est)
+            if mode.z == StabMode.DISABLE:
+                self.actuator_thrust = sp.thrust
+            if mode.x == StabMode.DISABLE or mode.y == StabMode.DISABLE:
+                self.att_roll = sp.attitude.roll
+                self.att_pitch = sp.attitude.pitch
+            # attitude loop (deg → deg/s)
+            pr, pp, py = self.pid_roll, self.pid_pitch, self.pid_yaw
+            pr.desired = self.att_roll
+            rr = pr.update(est.roll)
+            pp.desired = self.att_pitch
+            rp = pp.update(est.pitch)
+            py.desired = self.att_yaw
+            ry = py.update(est.yaw, True)
+            if mode.roll == StabMode.VELOCITY:
+                rr = sp.attitude_rate.roll
+                pr.reset(est.roll)
+            if mode.pitch == StabMode.VELOCITY:
+                rp = sp.attitude_rate.pitch
+                pp.reset(est.pitch)
+            self.rate_roll, self.rate_pitch, self.rate_yaw = rr, rp, ry
+            # rate loop (deg/s → int16), measured pitch rate = −gyro.y
+            q1, q2, q3 = self.roll_rate, self.pitch_rate, self.yaw_rate
+            q1.desired = rr
+            q2.desired = rp
+            q3.desired = ry
+            self.roll = _sat16(q1.update(est.gyro_x))
+            self.pitch = _sat16(q2.update(-est.gyro_y))
+            self.yaw = -_sat16(q3.update(est.gyro_z))
+        self.thrust = self.actuator_thrust
+        if self.thrust == 0.0:
+            self.roll = self.pitch = self.yaw = 0
+            self.reset_all(est)
+            self.att_yaw = est.yaw
+
+    def _position(self, sp, est) -> None:
+        """``positionController`` + ``velocityController`` (100 Hz, body-yaw frame)."""
+        mode = sp.mode
+        self.pos_x.output_limit = self.xy_vel_max * self.vel_max_overhead
+        self.pos_y.output_limit = self.xy_vel_max * self.vel_max_overhead
+        self.pos_z.output_limit = max(self.z_vel_max, 0.5) * self.vel_max_overhead
+        yaw = math.radians(est.yaw)
+        c, s = math.cos(yaw), math.sin(yaw)
+        px, py = sp.position.x, sp.position.y
+        vsx, vsy, vsz = sp.velocity.x, sp.velocity.y, sp.velocity.z
+        if mode.x == StabMode.ABS:
+            self.pos_x.desired = px * c + py * s
+            vsx = self.pos_x.update(est.x * c + est.y * s)
+        elif not sp.velocity_body:
+            vsx = sp.velocity.x * c + sp.velocity.y * s
+        if mode.y == StabMode.ABS:
+            self.pos_y.desired = -px * s + py * c
+            vsy = self.pos_y.update(-est.x * s + est.y * c)
+        elif not sp.velocity_body:
+            vsy = sp.velocity.y * c - sp.velocity.x * s
+        if mode.z == StabMode.ABS:
+            self.pos_z.desired = sp.position.z
+            vsz = self.pos_z.update(est.z)
+        self.vel_sp = (vsx, vsy, vsz)
+        # velocity controller
+        lim = self.rp_limit
+        self.vel_x.output_limit = lim * self.rp_limit_overhead
+        self.vel_y.output_limit = lim * self.rp_limit_overhead
+        self.vel_z.output_limit = 65535.0 / 2.0 / self.thrust_scale
+        bvx = est.vx * c + est.vy * s
+        bvy = -est.vx * s + est.vy * c
+        self.vel_x.desired = vsx
+        pitch = -self.vel_x.update(bvx)
+        self.vel_y.desired = vsy
+        roll = -self.vel_y.update(bvy)
+        self.att_roll = lim if roll > lim else (-lim if roll < -lim else roll)
+        self.att_pitch = lim if pitch > lim else (-lim if pitch < -lim else pitch)
+        self.vel_z.desired = vsz
+        t = self.vel_z.update(est.vz) * self.thrust_scale + self.thrust_base
+        if t < self.thrust_min:
+            t = self.thrust_min
+        self.actuator_thrust = 65535.0 if t > 65535.0 else (0.0 if t < 0.0 else t)

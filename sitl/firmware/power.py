@@ -1,0 +1,122 @@
+"""Power distribution (quadrotor): mixers, battery compensation, cap, idle floor.
+
+FW ``power_distribution_quadrotor.c``, ``motors.c`` (protocol doc §21, model doc §2.3–2.5):
+
+1. mixer → per-motor requested command (int32, may leave 0…65535; log ``motor.mXreq``):
+   legacy M1 = T − r + p + y, M2 = T − r − p − y, M3 = T + r − p + y, M4 = T + r + p − y
+   (r = roll/2, p = pitch/2 truncated); force-torque f_i = F/4 ∓ τx/(4a) ∓ τy/(4a) ∓ τz/(4k),
+   command = f/THRUST_MAX·65535; force: command = clamp(n, 0, 1)·65535;
+2. battery compensation (FW ≥ 2025.09, default on): F_cmd = c/65535·THRUST_MAX, off below
+   THRUST_MIN, motor voltage V = cubic⁻¹(F_cmd), PWM = V/V̂_bat·65535 with V̂_bat the battery
+   voltage low-passed by 0.01 per 1 ms tick (starts at 4.2 V; < 2 V → 0);
+3. cap: if the largest exceeds 65535 subtract the excess from all four; then floor at
+   ``powerDist.idleThrust`` → uint16 PWM (log ``motor.mX``).
+"""
+
+from __future__ import annotations
+
+import math
+
+from sitl.model import ModelParams, PropCurve
+
+INV_SQRT2 = 0.707106781
+
+
+def invert_cubic(prop: PropCurve, force_n: float) -> float:
+    """Motor voltage [V] at which ``prop`` gives ``force_n`` (closed-form Cardano, one real root)."""
+    a, b, c, d = prop.c3, prop.c2, prop.c1, prop.c0 - force_n
+    p = (3.0 * a * c - b * b) / (3.0 * a * a)
+    q = (2.0 * b * b * b - 9.0 * a * b * c + 27.0 * a * a * d) / (27.0 * a * a * a)
+    disc = q * q / 4.0 + p * p * p / 27.0
+    if disc >= 0.0:
+        sd = math.sqrt(disc)
+        t = math.cbrt(-q / 2.0 + sd) + math.cbrt(-q / 2.0 - sd)
+    else:  # three real roots: take the largest (monotone region)
+        r = math.sqrt(-p / 3.0)
+        phi = math.acos(max(-1.0, min(1.0, 3.0 * q / (2.0 * p * r))))
+        t = 2.0 * r * math.cos(phi / 3.0)
+    return t - b / (3.0 * a)
+
+
+class PowerStage:
+    """Mixer + battery compensation + cap. Call a ``mix_*`` then `output` each tick."""
+
+    def __init__(self, model: ModelParams, compensate: bool = True) -> None:
+        self.prop = model.firmware_prop
+        self.compensate = compensate
+        self.tmax = self.prop.thrust_max_n
+        self.tmin_cmd = self.prop.thrust_min_n / self.tmax * 65535.0
+        self.lever = INV_SQRT2 * model.arm_m
+        self.t2t = self.prop.thrust2torque_m
+        self.vbat_filtered = 4.2
+        self.idle_thrust = 0
+        self.req = (0, 0, 0, 0)
+        """Requested commands before compensation and cap (``motor.mXreq``)."""
+        self.pwm = (0, 0, 0, 0)
+        """Final PWM ratios (``motor.mX``)."""
+        self._vcache: dict[int, float] = {}
+
+    def filter_vbat(self, vbat: float) -> None:
+        """One 1 kHz step of the firmware's supply-voltage low-pass."""
+        self.vbat_filtered += 0.01 * (vbat - self.vbat_filtered)
+
+    def mix_legacy(self, thrust: float, roll: int, pitch: int, yaw: int) -> None:
+        r = int(roll / 2.0)
+        p = int(pitch / 2.0)
+        self.req = (int(thrust - r + p + yaw), int(thrust - r - p - yaw),
+                    int(thrust + r - p + yaw), int(thrust + r + p - yaw))
+
+    def mix_force_torque(self, thrust_n: float, tx: float, ty: float, tz: float) -> None:
+        f = thrust_n / 4.0
+        ax = tx / (4.0 * self.lever)
+        ay = ty / (4.0 * self.lever)
+        az = tz / (4.0 * self.t2t)
+        s = 65535.0 / self.tmax
+        self.req = tuple(int(max(0.0, fi) * s) for fi in (  # type: ignore[assignment]
+            f - ax - ay - az, f - ax + ay + az, f + ax + ay - az, f + ax - ay + az))
+
+    def mix_force(self, forces: tuple[float, float, float, float]) -> None:
+        self.req = tuple(int(min(max(n, 0.0), 1.0) * 65535.0) for n in forces)  # type: ignore[assignment]
+
+    def _voltage(self, cmd: int) -> float:
+        v = self._vcache.get(cmd)
+        if v is None:
+            if len(self._vcache) > 4096:
+                self._vcache.clear()
+            v = invert_cubic(self.prop, cmd / 65535.0 * self.tmax)
+            self._vcache[cmd] = v
+        return v
+
+    def compensated(self, cmd: int) -> int:
+        """Battery compensation of one motor command (uncapped int32 PWM)."""
+        if cmd < self.tmin_cmd:
+            return 0
+        if cmd > 65535:
+            cmd = 65535
+        vb = self.vbat_filtered
+        if vb < 2.0:
+            return 0
+        return int(self._voltage(cmd) / vb * 65535.0)
+
+    def output(self) -> tuple[int, int, int, int]:
+        """Compensate, cap and floor the requested commands; returns (and stores) the PWM."""
+        m1, m2, m3, m4 = self.req
+        if self.compensate:
+            comp = self.compensated
+            m1, m2, m3, m4 = comp(m1), comp(m2), comp(m3), comp(m4)
+        else:
+            tmin = self.tmin_cmd
+            m1, m2, m3, m4 = (m if m >= tmin else 0 for m in (m1, m2, m3, m4))
+        hi = max(m1, m2, m3, m4)
+        if hi > 65535:
+            red = hi - 65535
+            m1, m2, m3, m4 = m1 - red, m2 - red, m3 - red, m4 - red
+        idle = self.idle_thrust
+        self.pwm = (m1 if m1 > idle else idle, m2 if m2 > idle else idle,
+                    m3 if m3 > idle else idle, m4 if m4 > idle else idle)
+        return self.pwm
+
+    def stop(self) -> None:
+        """Motors not allowed: everything zero."""
+        self.req = (0, 0, 0, 0)
+        self.pwm = (0, 0, 0, 0)

@@ -1,0 +1,215 @@
+"""The emulated firmware: the 1 kHz stabilizer loop and the services around it.
+
+One `Firmware.tick` is one iteration of FW ``stabilizer.c`` (protocol doc §15.1):
+
+1. apply a pending ``stabilizer.controller`` change;
+2. every 10 ms: power management (battery → ``pm.vbat``, motor supply) and — if the supervisor
+   allows flight — the high-level commander (priority HIGHLEVEL);
+3. fetch the commander's setpoint (all-zero if flight is not allowed);
+4. every 40 ms: the supervisor state machine (25 Hz);
+5. supervisor setpoint override (level out / zero);
+6. controller: stock PID (``stabilizer.controller`` = 1) or the out-of-tree slot (6);
+7. if motors are allowed: power distribution → battery compensation → cap → PWM; else motors off.
+
+CRTP services registered on the router: 3 (RPYT), 6 (localization), 7 (generic setpoints),
+8 (high-level commander), 9 (supervisor).
+"""
+
+from __future__ import annotations
+
+from sitl.battery import Battery
+from sitl.dynamics import RigidBody
+from sitl.firmware.commander import Commander
+from sitl.firmware.crtp import CrtpRouter
+from sitl.firmware.estimator import Estimator
+from sitl.firmware.hlcommander import DISABLED, HighLevelCommander
+from sitl.firmware.localization import Localization
+from sitl.firmware.oot import CONTROLLER_ID_OOT, OotController
+from sitl.firmware.pid import PidController
+from sitl.firmware.pm import PM_PERIOD_MS, PowerManagement
+from sitl.firmware.power import PowerStage
+from sitl.firmware.registry import LogRegistry, ParamRegistry
+from sitl.firmware.setpoint import GenericDecoder, RpytDecoder
+from sitl.firmware.supervisor import SUPERVISOR_PERIOD_MS, WARNING_LEVEL_OUT, Supervisor
+from sitl.firmware.types import (
+    NULL_SETPOINT,
+    ZERO_CONTROL,
+    Attitude,
+    Control,
+    ControlMode,
+    Quaternion,
+    Sensors,
+    State,
+    Vec3,
+)
+from sitl.model import ModelParams, ThrustMode
+from sitl.motors import Motors
+
+CONTROLLER_ID_PID = 1
+
+
+class Firmware:
+    """Everything that runs on the Crazyflie's STM32, wired to the physics it senses and drives."""
+
+    def __init__(self, model: ModelParams, body: RigidBody, motors: Motors, battery: Battery,
+                 router: CrtpRouter, estimator: Estimator,
+                 oot_controller: OotController | None = None) -> None:
+        self.model = model
+        self.body = body
+        self.motors = motors
+        self.router = router
+        self.now = 0
+        """Tick counter = ms since boot."""
+        self.estimator = estimator
+        self.pm = PowerManagement(battery)
+        self.commander = Commander(lambda: self.now)
+        self.rpyt = RpytDecoder(self.commander)
+        self.generic = GenericDecoder(self.commander)
+        self.supervisor = Supervisor(router.send, self._hl_bits)
+        self.hl = HighLevelCommander(self.commander, router.send, lambda: self.now,
+                                     lambda: self.supervisor.can_fly, self._hl_estimate)
+        self.localization = Localization(self._loc_supervisor, lambda: self.now)
+        self.pid = PidController()
+        self.power = PowerStage(model, compensate=model.thrust_mode is not ThrustMode.IDEAL)
+        self.oot: OotController | None = oot_controller
+        self.controller_param = 0
+        """``stabilizer.controller`` as read back (the active id after the first tick)."""
+        self.controller_id = 0
+        self._pending_controller: int | None = 0
+        self.estimator_param = 0
+        self.control: Control = ZERO_CONTROL
+        """Last output of the out-of-tree controller."""
+        self.setpoint = NULL_SETPOINT
+        """Setpoint the controller used on the last tick (log ``ctrltarget.*``)."""
+        self.last_motor_tick: int | None = None
+        self.hl_enabled = 1
+        router.register(3, self.rpyt.handle)
+        router.register(6, self.localization.handle)
+        router.register(7, self.generic.handle)
+        router.register(8, self.hl.handle)
+        router.register(9, lambda ch, data: self.supervisor.handle(ch, data, self.now))
+        self.log = LogRegistry()
+        self.params = ParamRegistry()
+        from sitl.firmware.tables import register_tables
+
+        register_tables(self)
+
+    # --- wiring helpers ------------------------------------------------------------------------
+    def _hl_bits(self) -> tuple[bool, bool, bool]:
+        hl = self.hl
+        return hl.active, hl.traj_finished(), hl.state == DISABLED
+
+    def _hl_estimate(self):
+        e = self.estimator
+        e.update(self.now)
+        import math
+
+        return (e.x, e.y, e.z), (e.vx, e.vy, e.vz), math.radians(e.yaw)
+
+    def _loc_supervisor(self, kind: int) -> None:
+        self.supervisor.handle(1, bytes((kind,)), self.now)
+
+    # --- controller selection ------------------------------------------------------------------
+    def set_oot_controller(self, controller: OotController | None) -> None:
+        """Install (or remove) the out-of-tree controller; re-runs controller selection."""
+        self.oot = controller
+        self._pending_controller = self.controller_param if self.controller_id else 0
+        if self.controller_id == CONTROLLER_ID_OOT and controller is None:
+            self._pending_controller = 0
+
+    def request_controller(self, value: int) -> None:
+        """``stabilizer.controller`` write; takes effect on the next tick."""
+        self._pending_controller = int(value)
+
+    def _apply_controller(self) -> None:
+        want = self._pending_controller
+        self._pending_controller = None
+        if want == 0:
+            want = CONTROLLER_ID_OOT if self.oot is not None else CONTROLLER_ID_PID
+        if want == CONTROLLER_ID_OOT and self.oot is None:
+            want = self.controller_id or CONTROLLER_ID_PID
+        if want not in (CONTROLLER_ID_PID, CONTROLLER_ID_OOT):
+            want = self.controller_id or CONTROLLER_ID_PID  # Mellinger/INDI/… are not emulated
+        if want != self.controller_id:
+            if want == CONTROLLER_ID_PID:
+                self.pid.init()
+            else:
+                self.oot.init()  # type: ignore[union-attr]
+                self.oot.test()  # type: ignore[union-attr]
+                self.control = ZERO_CONTROL
+        self.controller_id = want
+        self.controller_param = want
+
+    # --- OOT inputs ----------------------------------------------------------------------------
+    def state_t(self) -> State:
+        """The estimate as ``state_t`` (firmware units)."""
+        e = self.estimator
+        qx, qy, qz, qw = e.quaternion()
+        ax, ay, az = e.acc_world()
+        return State(Attitude(e.roll, e.pitch, e.yaw), Quaternion(qx, qy, qz, qw),
+                     Vec3(e.x, e.y, e.z), Vec3(e.vx, e.vy, e.vz), Vec3(ax, ay, az))
+
+    def sensors_t(self) -> Sensors:
+        """IMU as ``sensorData_t``: acc [g], gyro [deg/s] (body frame)."""
+        e = self.estimator
+        ax, ay, az = e.acc_body()
+        return Sensors(acc=Vec3(ax, ay, az), gyro=Vec3(e.gyro_x, e.gyro_y, e.gyro_z),
+                       interrupt_timestamp=self.now * 1000)
+
+    # --- the loop --------------------------------------------------------------------------------
+    def tick(self, now: int) -> None:
+        """One 1 kHz stabilizer iteration at tick ``now`` [ms since boot]."""
+        self.now = now
+        if self._pending_controller is not None:
+            self._apply_controller()
+        sup = self.supervisor
+        est = self.estimator
+        if now % PM_PERIOD_MS == 0:
+            motors = self.motors
+            motors.set_vbat(self.pm.update(now, motors.u1))
+            if sup.can_fly:
+                if self.hl_enabled:
+                    self.hl.update()
+            else:
+                self.hl.block()
+        sp = self.commander.setpoint if sup.can_fly else NULL_SETPOINT
+        if now % SUPERVISOR_PERIOD_MS == 0:
+            est.update(now)
+            sup.update(now, est.acc_body(), self.commander.age_ms(now), self.last_motor_tick)
+        if sup.state == WARNING_LEVEL_OUT or not sup.motors_allowed:
+            sp = sup.override(sp)
+        self.setpoint = sp
+        power = self.power
+        power.filter_vbat(self.pm.vbat)
+        if self.controller_id == CONTROLLER_ID_PID:
+            pid = self.pid
+            if now & 1 == 0:
+                est.update(now)
+            pid.update(sp, est, now)
+            if sup.motors_allowed:
+                power.mix_legacy(pid.thrust, pid.roll, pid.pitch, pid.yaw)
+                pwm = power.output()
+            else:
+                power.stop()
+                pwm = power.pwm
+        else:
+            est.update(now)
+            c = self.oot.update(sp, self.sensors_t(), self.state_t(), now)  # type: ignore[union-attr]
+            self.control = c
+            if sup.motors_allowed:
+                mode = c.mode
+                if mode == ControlMode.LEGACY:
+                    power.mix_legacy(c.thrust, c.roll, c.pitch, c.yaw)
+                elif mode == ControlMode.FORCE_TORQUE:
+                    power.mix_force_torque(c.thrust_si, c.torque_x, c.torque_y, c.torque_z)
+                else:
+                    power.mix_force(c.normalized_forces)
+                pwm = power.output()
+            else:
+                power.stop()
+                pwm = power.pwm
+        m1, m2, m3, m4 = pwm
+        idle = power.idle_thrust
+        if m1 > idle or m2 > idle or m3 > idle or m4 > idle:
+            self.last_motor_tick = now
+        self.motors.set_pwm(m1, m2, m3, m4)

@@ -1,0 +1,241 @@
+"""The emulated firmware's log and parameter tables: firmware names, C types and units.
+
+Log variables are getters over the live firmware/physics state (computed only when read);
+parameters have getters and setters writing the firmware objects. Names, types and meanings
+follow protocol doc §17–§18 and the firmware sources cited there.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import TYPE_CHECKING
+
+from sitl.firmware.pid import PID_PARAMS, POS_PARAMS
+from sitl.firmware.registry import (
+    LOG_FLOAT,
+    LOG_INT8,
+    LOG_INT16,
+    LOG_INT32,
+    LOG_UINT8,
+    LOG_UINT16,
+    LOG_UINT32,
+    PARAM_CORE,
+    PARAM_FLOAT,
+    PARAM_UINT8,
+    PARAM_UINT16,
+    PARAM_UINT32,
+)
+from sitl.firmware.setpoint import compress_quaternion
+from sitl.firmware.types import ControlMode
+
+if TYPE_CHECKING:
+    from sitl.firmware.stabilizer import Firmware
+
+G_MM = 9810.0
+
+
+def register_tables(fw: Firmware) -> None:
+    _register_logs(fw)
+    _register_params(fw)
+
+
+def _register_logs(fw: Firmware) -> None:
+    log = fw.log
+    est = fw.estimator
+
+    def e(attr: str):
+        def get():
+            est.update(fw.now)
+            return getattr(est, attr)
+        return get
+
+    def acc_w(i: int):
+        def get():
+            est.update(fw.now)
+            return est.acc_world()[i]
+        return get
+
+    def acc_b(i: int):
+        def get():
+            est.update(fw.now)
+            return est.acc_body()[i]
+        return get
+
+    def quat(i: int):
+        def get():
+            est.update(fw.now)
+            return est.quaternion()[i]
+        return get
+
+    add = log.add
+    for n in ("x", "y", "z", "vx", "vy", "vz"):
+        add("stateEstimate", n, LOG_FLOAT, e(n))
+    for i, n in enumerate(("ax", "ay", "az")):
+        add("stateEstimate", n, LOG_FLOAT, acc_w(i))
+    for n in ("roll", "pitch", "yaw"):
+        add("stateEstimate", n, LOG_FLOAT, e(n))
+    for i, n in enumerate(("qx", "qy", "qz", "qw")):
+        add("stateEstimate", n, LOG_FLOAT, quat(i))
+    # stabilizer.roll/pitch/yaw are the same variable as stateEstimate.roll/pitch/yaw
+    for n in ("roll", "pitch", "yaw"):
+        add("stabilizer", n, LOG_FLOAT, e(n))
+
+    def ctrl_thrust():
+        # control_t union: in force-torque mode the legacy thrust slot overlays torqueY.
+        if fw.controller_id == 1:
+            return fw.pid.thrust
+        c = fw.control
+        return c.thrust if c.mode == ControlMode.LEGACY else c.torque_y
+    add("stabilizer", "thrust", LOG_FLOAT, ctrl_thrust)
+    add("stabilizer", "rtStab", LOG_FLOAT, lambda: 1000.0)
+    add("stabilizer", "intToOut", LOG_UINT32, lambda: 0)
+    # compressed state estimate (mm, mm/s, mm/s², millirad/s)
+    for n in ("x", "y", "z", "vx", "vy", "vz"):
+        add("stateEstimateZ", n, LOG_INT16, (lambda g: lambda: g() * 1000.0)(e(n)))
+    for i, n in enumerate(("ax", "ay", "az")):
+        off = 1.0 if n == "az" else 0.0
+        add("stateEstimateZ", n, LOG_INT16, (lambda g, o: lambda: (g() + o) * G_MM)(acc_w(i), off))
+
+    def quat_z():
+        est.update(fw.now)
+        return compress_quaternion(est.quaternion())
+    add("stateEstimateZ", "quat", LOG_UINT32, quat_z)
+    mrad = math.pi / 180.0 * 1000.0
+    add("stateEstimateZ", "rateRoll", LOG_INT16, lambda: e("gyro_x")() * mrad)
+    add("stateEstimateZ", "ratePitch", LOG_INT16, lambda: -e("gyro_y")() * mrad)
+    add("stateEstimateZ", "rateYaw", LOG_INT16, lambda: e("gyro_z")() * mrad)
+    # IMU
+    for n in ("x", "y", "z"):
+        add("gyro", n, LOG_FLOAT, e("gyro_" + n))
+    for i, n in enumerate(("x", "y", "z")):
+        add("acc", n, LOG_FLOAT, acc_b(i))
+    for n in ("x", "y", "z"):
+        add("mag", n, LOG_FLOAT, lambda: 0.0)
+    add("baro", "asl", LOG_FLOAT, lambda: fw.body.z)
+    add("baro", "temp", LOG_FLOAT, lambda: 25.0)
+    add("baro", "pressure", LOG_FLOAT, lambda: 1013.25 * (1.0 - 2.25577e-5 * fw.body.z) ** 5.25588)
+    # power management
+    pm = fw.pm
+    add("pm", "vbat", LOG_FLOAT, lambda: pm.vbat)
+    add("pm", "vbatMV", LOG_UINT16, lambda: pm.vbat * 1000.0)
+    add("pm", "state", LOG_INT8, lambda: pm.state)
+    add("pm", "batteryLevel", LOG_UINT8, lambda: pm.level_percent)
+    add("pm", "chargeCurrent", LOG_FLOAT, lambda: 0.0)
+    # motors
+    power = fw.power
+    for i in range(4):
+        add("motor", f"m{i + 1}", LOG_UINT16, (lambda k: lambda: power.pwm[k])(i))
+    for i in range(4):
+        add("motor", f"m{i + 1}req", LOG_INT32, (lambda k: lambda: power.req[k])(i))
+    # controller (PID internals)
+    pid = fw.pid
+    add("controller", "cmd_thrust", LOG_FLOAT, lambda: pid.thrust)
+    add("controller", "cmd_roll", LOG_FLOAT, lambda: pid.roll)
+    add("controller", "cmd_pitch", LOG_FLOAT, lambda: pid.pitch)
+    add("controller", "cmd_yaw", LOG_FLOAT, lambda: pid.yaw)
+    add("controller", "roll", LOG_FLOAT, lambda: pid.att_roll)
+    add("controller", "pitch", LOG_FLOAT, lambda: pid.att_pitch)
+    add("controller", "yaw", LOG_FLOAT, lambda: pid.att_yaw)
+    add("controller", "rollRate", LOG_FLOAT, lambda: pid.rate_roll)
+    add("controller", "pitchRate", LOG_FLOAT, lambda: pid.rate_pitch)
+    add("controller", "yawRate", LOG_FLOAT, lambda: pid.rate_yaw)
+    add("controller", "ctr_yaw", LOG_INT16, lambda: pid.yaw)
+    add("controller", "actuatorThrust", LOG_FLOAT, lambda: pid.actuator_thrust)
+
+    # controller target (setpoint actually used)
+    def sp(path: str, scale: float = 1.0):
+        a, b = path.split(".")
+        return lambda: getattr(getattr(fw.setpoint, a), b) * scale
+    for n, pth in (("x", "position.x"), ("y", "position.y"), ("z", "position.z"),
+                   ("vx", "velocity.x"), ("vy", "velocity.y"), ("vz", "velocity.z"),
+                   ("ax", "acceleration.x"), ("ay", "acceleration.y"), ("az", "acceleration.z"),
+                   ("roll", "attitude.roll"), ("pitch", "attitude.pitch"),
+                   ("yaw", "attitude_rate.yaw")):
+        add("ctrltarget", n, LOG_FLOAT, sp(pth))
+    add("ctrltarget", "thrust", LOG_FLOAT, lambda: fw.setpoint.thrust)
+    for n in ("x", "y", "z", "roll", "pitch", "yaw", "quat"):
+        add("ctrltarget", "mode_" + n, LOG_UINT8, (lambda k: lambda: getattr(fw.setpoint.mode, k))(n))
+    for n, pth in (("x", "position.x"), ("y", "position.y"), ("z", "position.z"),
+                   ("vx", "velocity.x"), ("vy", "velocity.y"), ("vz", "velocity.z"),
+                   ("ax", "acceleration.x"), ("ay", "acceleration.y"), ("az", "acceleration.z")):
+        add("ctrltargetZ", n, LOG_INT16, sp(pth, 1000.0))
+    # supervisor
+    sup = fw.supervisor
+    add("supervisor", "info", LOG_UINT16, sup.info)
+    add("supervisor", "accNorm", LOG_FLOAT, lambda: sup.acc_norm)
+    add("sys", "canfly", LOG_UINT8, lambda: int(sup.can_fly))
+    add("sys", "isFlying", LOG_UINT8, lambda: int(sup.is_flying))
+    add("sys", "isTumbled", LOG_UINT8, lambda: int(sup.tumbled))
+    # Kalman state mirror (perfect estimator)
+    for n, a in (("stateX", "x"), ("stateY", "y"), ("stateZ", "z")):
+        add("kalman", n, LOG_FLOAT, e(a))
+    # localization
+    loc = fw.localization
+    for i, n in enumerate(("x", "y", "z")):
+        add("locSrv", n, LOG_FLOAT, (lambda k: lambda: loc.ext_pos[k])(i))
+    for i, n in enumerate(("qx", "qy", "qz", "qw")):
+        add("locSrv", n, LOG_FLOAT, (lambda k: lambda: loc.ext_quat[k])(i))
+    add("locSrvZ", "tick", LOG_UINT16, lambda: loc.last_tick)
+    for i, n in enumerate(("X", "Y", "Z")):
+        add("ext_pos", n, LOG_FLOAT, (lambda k: lambda: loc.ext_pos[k])(i))
+
+
+def _attr_param(obj, attr: str, conv=float):
+    return (lambda: getattr(obj, attr)), (lambda v: setattr(obj, attr, conv(v)))
+
+
+def _register_params(fw: Firmware) -> None:
+    p = fw.params
+    core = PARAM_CORE
+    sup = fw.supervisor
+
+    def controller_set(v):
+        fw.request_controller(int(v))
+    p.add("stabilizer", "controller", PARAM_UINT8 | core, lambda: fw.controller_param, controller_set)
+    p.add("stabilizer", "estimator", PARAM_UINT8 | core, lambda: fw.estimator_param or 2,
+          lambda v: setattr(fw, "estimator_param", int(v)))
+    p.add("stabilizer", "stop", PARAM_UINT8 | core, *_attr_param(sup, "stop_param", int))
+    p.add("commander", "enHighLevel", PARAM_UINT8 | core, *_attr_param(fw, "hl_enabled", int))
+    rpyt = fw.rpyt
+    for name, attr, flags in (("althold", "althold", core), ("poshold", "poshold", core),
+                              ("posSet", "pos_set", core), ("yawMode", "yaw_mode", 0),
+                              ("stabModeRoll", "stab_mode_roll", core),
+                              ("stabModePitch", "stab_mode_pitch", core),
+                              ("stabModeYaw", "stab_mode_yaw", core)):
+        p.add("flightmode", name, PARAM_UINT8 | flags, *_attr_param(rpyt, attr, int))
+    hl = fw.hl
+    p.add("hlCommander", "vtoff", PARAM_FLOAT | core, *_attr_param(hl, "vtoff"))
+    p.add("hlCommander", "vland", PARAM_FLOAT | core, *_attr_param(hl, "vland"))
+    p.add("hlCommander", "groupmask", PARAM_UINT8 | core, *_attr_param(hl, "group_mask", int))
+    p.add("supervisor", "infdmp", PARAM_UINT8, lambda: 0, lambda v: None)
+    for name, attr in (("prefltTimeout", "preflight_timeout_ms"), ("landedTimeout", "landed_timeout_ms"),
+                       ("spinupTimeout", "spinup_timeout_ms")):
+        p.add("supervisor", name, PARAM_UINT16, *_attr_param(sup, attr, int), persistent=True)
+    p.add("supervisor", "tmblChckEn", PARAM_UINT8, *_attr_param(sup, "tumble_check", int), persistent=True)
+    p.add("supervisor", "crashDetectGs", PARAM_FLOAT, *_attr_param(sup, "crash_detect_g"), persistent=True)
+    # idle thrust is forced to 0 with auto-arming (FW power_distribution_quadrotor.c)
+    p.add("powerDist", "idleThrust", PARAM_UINT32 | core, lambda: fw.power.idle_thrust,
+          lambda v: setattr(fw.power, "idle_thrust", 0 if sup.auto_arm else int(v)), persistent=True)
+    p.add("pm", "lowVoltage", PARAM_FLOAT | core, *_attr_param(fw.pm, "low_voltage"), persistent=True)
+    p.add("pm", "criticalLowVoltage", PARAM_FLOAT | core, *_attr_param(fw.pm, "critical_low_voltage"),
+          persistent=True)
+    loc = fw.localization
+    p.add("locSrv", "extPosStdDev", PARAM_FLOAT | core, *_attr_param(loc, "ext_pos_std"))
+    p.add("locSrv", "extQuatStdDev", PARAM_FLOAT | core, *_attr_param(loc, "ext_quat_std"))
+    for deck, present in (("bcFlow", 0), ("bcFlow2", 1), ("bcZRanger", 0), ("bcZRanger2", 0),
+                          ("bcLighthouse4", 0), ("bcLoco", 0), ("bcDWM1000", 0)):
+        p.add("deck", deck, PARAM_UINT8 | core, (lambda v: lambda: v)(present))
+    pid = fw.pid
+    for group, prefix, attr in PID_PARAMS:
+        obj = getattr(pid, attr)
+        for suffix, field in (("kp", "kp"), ("ki", "ki"), ("kd", "kd"), ("kff", "kff")):
+            p.add(group, f"{prefix}_{suffix}", PARAM_FLOAT, *_attr_param(obj, field))
+    for group, prefix, attr in POS_PARAMS:
+        obj = getattr(pid, attr)
+        for suffix, field in (("Kp", "kp"), ("Ki", "ki"), ("Kd", "kd"), ("Kff", "kff")):
+            p.add(group, f"{prefix}{suffix}", PARAM_FLOAT, *_attr_param(obj, field))
+    p.add("posCtlPid", "thrustBase", PARAM_UINT16, *_attr_param(pid, "thrust_base"))
+    p.add("posCtlPid", "thrustMin", PARAM_UINT16, *_attr_param(pid, "thrust_min"))
+    p.add("posCtlPid", "rLimit", PARAM_FLOAT, *_attr_param(pid, "rp_limit"))
+    p.add("posCtlPid", "xyVelMax", PARAM_FLOAT, *_attr_param(pid, "xy_vel_max"))
+    p.add("posCtlPid", "zVelMax", PARAM_FLOAT, *_attr_param(pid, "z_vel_max"))

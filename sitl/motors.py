@@ -1,0 +1,104 @@
+"""Motors and propellers: PWM → motor voltage → static thrust → first-order lag → u1 and M.
+
+Layout (model doc §2.1, body x forward, y left, z up, seen from above):
+M1 front-right (+x, −y) CCW, M2 rear-right (−x, −y) CW, M3 rear-left (−x, +y) CCW,
+M4 front-left (+x, +y) CW. With lever a = arm·cos45° and yaw ratio k:
+
+    u1 = f1 + f2 + f3 + f4                         [N]
+    Mx = a (−f1 − f2 + f3 + f4)                    [N·m]
+    My = a (−f1 + f2 + f3 − f4)                    [N·m] (positive = nose down)
+    Mz = k (−f1 + f2 − f3 + f4)                    [N·m] (CCW props push the body CW)
+
+Static thrust: PWM ratio (quantised to ``pwm_bits``) × V_bat through the fitted propeller's
+cubic (`ThrustMode.LEGACY`/`MATCHED`) or linearly (`ThrustMode.IDEAL`). The lag is integrated
+exactly: f ← f + (f_ss − f)(1 − e^{−h/τ}).
+"""
+
+from __future__ import annotations
+
+import math
+
+from sitl.model import ModelParams, ThrustMode
+
+
+class Motors:
+    """Four brushed motors. `set_pwm` when the firmware output changes, `step` once per tick."""
+
+    __slots__ = ("f1", "f2", "f3", "f4", "ss1", "ss2", "ss3", "ss4", "pwm", "vbat",
+                 "u1", "mx", "my", "mz", "_alpha_up", "_alpha_down", "_lever", "_k",
+                 "_mode", "_prop", "_shift", "_scale", "_tmax")
+
+    def __init__(self, params: ModelParams, h: float, vbat: float) -> None:
+        self.f1 = self.f2 = self.f3 = self.f4 = 0.0
+        self.ss1 = self.ss2 = self.ss3 = self.ss4 = 0.0
+        self.pwm = (0, 0, 0, 0)
+        self.vbat = vbat
+        self.u1 = self.mx = self.my = self.mz = 0.0
+        tau_up = params.motor_tau_s
+        tau_down = params.motor_tau_down_s or tau_up
+        self._alpha_up = 1.0 - math.exp(-h / tau_up) if tau_up > 0 else 1.0
+        self._alpha_down = 1.0 - math.exp(-h / tau_down) if tau_down > 0 else 1.0
+        self._lever = params.lever_m
+        self._k = params.yaw_torque_ratio_m
+        self._mode = params.thrust_mode
+        self._prop = params.real_prop if params.thrust_mode is ThrustMode.LEGACY else params.firmware_prop
+        bits = params.pwm_bits
+        if not 1 <= bits <= 16:
+            raise ValueError(f"pwm_bits must be 1…16, got {bits}")
+        self._shift = 16 - bits
+        self._scale = 1.0 / (1 << bits) if bits < 16 else 1.0 / 65535.0
+        self._tmax = params.firmware_prop.thrust_max_n
+
+    def duty(self, pwm: int) -> float:
+        """PWM ratio 0…65535 → duty cycle 0…1 after the hardware's quantisation."""
+        return (pwm >> self._shift) * self._scale
+
+    def static_force(self, pwm: int) -> float:
+        """Steady-state thrust [N] of one motor at PWM ``pwm`` and the present V_bat."""
+        if pwm <= 0:
+            return 0.0
+        d = self.duty(pwm)
+        if self._mode is ThrustMode.IDEAL:
+            return d * self._tmax
+        return self._prop.force(d * self.vbat)
+
+    def set_pwm(self, m1: int, m2: int, m3: int, m4: int) -> None:
+        """New motor PWM ratios (``motor.m1…m4``)."""
+        if (m1, m2, m3, m4) == self.pwm:
+            return
+        self.pwm = (m1, m2, m3, m4)
+        self._refresh()
+
+    def set_vbat(self, vbat: float) -> None:
+        """Battery terminal voltage changed [V]."""
+        self.vbat = vbat
+        self._refresh()
+
+    def _refresh(self) -> None:
+        m1, m2, m3, m4 = self.pwm
+        sf = self.static_force
+        self.ss1, self.ss2, self.ss3, self.ss4 = sf(m1), sf(m2), sf(m3), sf(m4)
+
+    def step(self) -> None:
+        """Advance the lag by one tick and update u1 [N] and M [N·m]."""
+        up, down = self._alpha_up, self._alpha_down
+        f1, f2, f3, f4 = self.f1, self.f2, self.f3, self.f4
+        d = self.ss1 - f1
+        f1 += d * (up if d > 0.0 else down)
+        d = self.ss2 - f2
+        f2 += d * (up if d > 0.0 else down)
+        d = self.ss3 - f3
+        f3 += d * (up if d > 0.0 else down)
+        d = self.ss4 - f4
+        f4 += d * (up if d > 0.0 else down)
+        self.f1, self.f2, self.f3, self.f4 = f1, f2, f3, f4
+        a = self._lever
+        self.u1 = f1 + f2 + f3 + f4
+        self.mx = a * (f3 + f4 - f1 - f2)
+        self.my = a * (f2 + f3 - f1 - f4)
+        self.mz = self._k * (f2 + f4 - f1 - f3)
+
+    @property
+    def forces(self) -> tuple[float, float, float, float]:
+        """Present thrust of M1…M4 [N]."""
+        return (self.f1, self.f2, self.f3, self.f4)
