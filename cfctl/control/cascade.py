@@ -63,10 +63,10 @@ class Cascade:
     def step(self, ref: Reference, meas: Measurement) -> CascadeOutput:
         """One tick (1/tick_hz s)."""
         g = self.gains
-        if self.tick % self.pos_div == 0 or self._pos is None:
+        if self.tick % self.pos_div == 0 or self._pos is None or self._pos.fallback:
             self.pos_state, self._pos = position_step(g, self.pos_state, ref, meas, self.pos_dt)
         pos = self._pos
-        if self.tick % self.att_div == 0 or self._att is None:
+        if self.tick % self.att_div == 0 or self._att is None or self._att.fallback:
             aref = AttitudeReference(pos.roll_d, pos.pitch_d, pos.yaw_d, ref.yaw_rate, ref.yaw_acc)
             self.att_state, self._att = attitude_step(g, self.att_state, aref, meas, self.att_dt)
         att = self._att

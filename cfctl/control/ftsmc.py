@@ -166,10 +166,10 @@ def position_step(gains: FtsmcGains, state: PositionState, ref: Reference, meas:
     ex, ey, ez = p[0] - rp[0], p[1] - rp[1], p[2] - rp[2]
     vx, vy, vz = v[0] - rv[0], v[1] - rv[1], v[2] - rv[2]
     psi = meas.euler[2]
-    if not _finite(ex, ey, ez, vx, vy, vz, ra[0], ra[1], ra[2], psi, dt):
+    if not (_finite(ex, ey, ez, vx, vy, vz, ra[0], ra[1], ra[2], psi, dt) and dt > 0.0):
         return state, _position_fallback(gains, ref)
     obs = state.obs
-    if not state.initialized:
+    if not state.initialized or not obs.finite():
         observer_init(gains.pos_obs, obs, (vx, vy, vz))
         state.initialized = True
     y, dh = obs.y, obs.d_hat
@@ -244,14 +244,15 @@ def _attitude_fallback(theta_ref: Vec3 = (0.0, 0.0, 0.0)) -> AttitudeOutput:
 
 
 def _filter2(x: float, xd: float, target: float, w: float, z: float, dt: float):
-    """One step of θ̈_f = ω²(θ_d − θ_f) − 2ζω θ̇_f with θ_d held (semi-implicit Euler, 4 sub-steps).
+    """One step of θ̈_f = ω²(θ_d − θ_f) − 2ζω θ̇_f with θ_d held (semi-implicit Euler, ≥ 4 sub-steps).
 
     Returns (x, xd) at the end of the step.
     """
-    h = dt * 0.25
+    n = 4 if w * dt <= 2.0 else min(1000, int(w * dt / 0.5) + 1)
+    h = dt / n
     ww = w * w
     zw2 = 2.0 * z * w
-    for _ in range(4):
+    for _ in range(n):
         a = ww * (target - x) - zw2 * xd
         xd += h * a
         x += h * xd
@@ -270,7 +271,7 @@ def attitude_step(gains: FtsmcGains, state: AttitudeState, ref: AttitudeReferenc
     phi, th, psi = meas.euler
     wx, wy, wz = meas.omega
     if not _finite(phi, th, psi, wx, wy, wz, ref.roll, ref.pitch, ref.yaw, ref.yaw_rate,
-                   ref.yaw_acc, dt):
+                   ref.yaw_acc, dt) or dt <= 0.0:
         state.initialized = False
         return state, _attitude_fallback()
     f = state.filt
@@ -306,7 +307,7 @@ def attitude_step(gains: FtsmcGains, state: AttitudeState, ref: AttitudeReferenc
     v0 = phid - phfd
     v1 = thd - thfd
     v2 = psid - ref.yaw_rate
-    if not state.initialized:
+    if not state.initialized or not state.obs.finite():
         observer_init(gains.att_obs, state.obs, (v0, v1, v2))
         state.initialized = True
     y, dh = state.obs.y, state.obs.d_hat

@@ -11,6 +11,7 @@ controller period: the update uses the D̂ and the control that were applied dur
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from cfctl.control.gains import ObserverGains
@@ -31,6 +32,10 @@ class ObserverState:
     def zero(cls) -> ObserverState:
         return cls([0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
 
+    def finite(self) -> bool:
+        y, d = self.y, self.d_hat
+        return math.isfinite(y[0] + y[1] + y[2] + d[0] + d[1] + d[2])
+
 
 def observer_init(obs: ObserverGains, state: ObserverState, e0: Vec3) -> None:
     """Y(0) = 0 (the paper's integral from 0) or Y(0) = e(0) (Δ(0) = 0); D̂(0) = 0 either way."""
@@ -50,16 +55,21 @@ def observer_update(obs: ObserverGains, state: ObserverState, delta: Vec3, f: Ve
     if not obs.enabled:
         return
     d0, d1, d2 = delta
-    nrm = (d0 * d0 + d1 * d1 + d2 * d2) ** 0.5
+    nrm = math.hypot(d0, d1, d2)
     if nrm > 0.0:
         c = -obs.k1 * nrm ** (obs.mu - 1.0) - obs.k2 * nrm ** (obs.lam - 1.0)
     else:
         c = 0.0
+    # explicit Euler of the λ-term is unstable once k2‖Δ‖^(λ−1) dt > 2: never let one period
+    # push Δ past zero (identical to plain Euler whenever |c| dt ≤ 1, i.e. in normal operation)
+    cdt = c * dt
+    if cdt < -1.0:
+        cdt = -1.0
     y = state.y
     dh = state.d_hat
-    y[0] += dt * (c * d0 + dh[0] + f[0])
-    y[1] += dt * (c * d1 + dh[1] + f[1])
-    y[2] += dt * (c * d2 + dh[2] + f[2])
+    y[0] += cdt * d0 + dt * (dh[0] + f[0])
+    y[1] += cdt * d1 + dt * (dh[1] + f[1])
+    y[2] += cdt * d2 + dt * (dh[2] + f[2])
     k = obs.k3 * dt
     dh[0] -= k if d0 > 0.0 else (-k if d0 < 0.0 else 0.0)
     dh[1] -= k if d1 > 0.0 else (-k if d1 < 0.0 else 0.0)
