@@ -446,17 +446,18 @@ class BatchReference:
 
 
 def _filter_matrix(w: float, z: float, dt: float) -> tuple[float, float, float, float, float, float]:
-    """The 4-sub-step semi-implicit Euler of the Θ_d filter as one affine map.
+    """The sub-stepped semi-implicit Euler of the Θ_d filter as one affine map.
 
     x' = a11 x + a12 ẋ + b1 θ_d, ẋ' = a21 x + a22 ẋ + b2 θ_d — the composition of the scalar
     `cfctl.control.ftsmc._filter2` loop (exact in exact arithmetic, ≤ a few ulp apart in floats).
     """
-    h = dt * 0.25
+    n = 4 if w * dt <= 2.0 else min(1000, int(w * dt / 0.5) + 1)
+    h = dt / n
     ww = w * w
     zw2 = 2.0 * z * w
 
     def run(x: float, xd: float, tgt: float) -> tuple[float, float]:
-        for _ in range(4):
+        for _ in range(n):
             a = ww * (tgt - x) - zw2 * xd
             xd += h * a
             x += h * xd
@@ -608,12 +609,15 @@ class BatchCascade:
         np.sign(nrm, out=t1)
         c *= t1
         np.nan_to_num(c, copy=False, nan=0.0)
-        # Y += dt (c Δ + D̂ + f)
+        # c dt floored at −1 (the scalar observer's step guard: never overshoot Δ = 0)
+        c *= dt
+        np.maximum(c, -1.0, out=c)
+        # Y += c dt Δ + dt (D̂ + f)
         F = L.F
         F += DH
+        F *= dt
         np.multiply(D, c, out=L.w)
         F += L.w
-        F *= dt
         Y += F
         # D̂ −= k3 dt sgn(Δ)
         np.sign(D, out=L.w)
