@@ -2,13 +2,15 @@
 
 Works on any `Link` (``set_param`` verifies by reading back; ``get_param`` reads the firmware,
 not a cache). The file holds firmware parameter names and values, either flat
-(``ctrlFtsmc.k1: 2.0``) or grouped (``ctrlFtsmc: {k1: 2.0}``), in YAML or JSON. A controller
-gains file is accepted too when `cfctl.params` can map it onto firmware names.
+(``ctrlFtsmc.k1: 2.0``) or grouped (``ctrlFtsmc: {k1: 2.0}``), in YAML or JSON, or is a
+controller gains file (``firmware_params/*.yaml``, recognised by its ``version`` field), whose
+gains `cfctl.params.firmware_values` maps onto their ``ctrlFtsmc.*`` names.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -52,9 +54,7 @@ def flatten(tree: Mapping, prefix: str = "") -> dict[str, float]:
     return out
 
 
-def load_values(path: str | Path) -> dict[str, float]:
-    """Firmware parameter name → value from ``path`` (see the module docstring)."""
-    path = Path(path)
+def _read(path: Path) -> Mapping:
     try:
         data = yaml.safe_load(path.read_text())
     except OSError as exc:
@@ -63,29 +63,27 @@ def load_values(path: str | Path) -> dict[str, float]:
         raise InputError(str(path), "", f"not YAML/JSON: {exc}") from None
     if not isinstance(data, Mapping) or not data:
         raise InputError(str(path), "", "expected a mapping of firmware parameter names to values")
-    mapped = _from_gains_file(path)
-    if mapped is not None:
-        return mapped
+    return data
+
+
+def is_gains_file(data: Mapping) -> bool:
+    """A controller gains file (`cfctl.params` schema) carries a ``version`` field."""
+    return "version" in data
+
+
+def load_values(path: str | Path) -> dict[str, float]:
+    """Firmware parameter name → value from ``path`` (see the module docstring)."""
+    path = Path(path)
+    data = _read(path)
+    if is_gains_file(data):
+        from cfctl import params
+
+        return params.firmware_values(path)
     values = flatten(data)
     for name in values:
         if name.count(".") != 1:
             raise InputError(str(path), name, "firmware parameter names are `group.name`")
     return values
-
-
-def _from_gains_file(path: Path) -> dict[str, float] | None:
-    """Use `cfctl.params.firmware_param_names` when the file is a controller gains file."""
-    try:
-        from cfctl import params
-    except ImportError:
-        return None
-    loader = getattr(params, "firmware_values", None) or getattr(params, "load_firmware_values", None)
-    if loader is None:
-        return None
-    try:
-        return {str(k): float(v) for k, v in loader(path).items()}
-    except (InputError, ValueError, TypeError, KeyError):
-        return None
 
 
 def save_values(path: str | Path, values: Mapping[str, float]) -> None:
@@ -116,6 +114,28 @@ def push(link: Link, values: Mapping[str, float]) -> list[ParamDiff]:
 def pull(link: Link, names: Iterable[str]) -> dict[str, float]:
     """Read ``names`` from the firmware."""
     return {name: link.get_param(name) for name in names}
+
+
+def pull_file(link: Link, path: str | Path) -> dict[str, float]:
+    """Read the parameters named in ``path`` from the firmware and write them back into it.
+
+    A gains file is rewritten in its own schema (`cfctl.params.dump_yaml`, keeping its name and
+    disturbance bounds); a plain file as grouped ``group: {name: value}`` YAML.
+    """
+    path = Path(path)
+    data = _read(path)
+    values = pull(link, load_values(path))
+    if is_gains_file(data):
+        from cfctl import params
+
+        with warnings.catch_warnings():  # pulling reports values; gain conditions are `bounds`' job
+            warnings.simplefilter("ignore", params.GainConditionWarning)
+            loaded = params.load_params(path)
+        gains = params.gains_from_firmware(values, base=loaded.gains)
+        path.write_text(params.dump_yaml(gains, loaded.L1, loaded.L2, loaded.name))
+    else:
+        save_values(path, values)
+    return values
 
 
 def diff(link: Link, values: Mapping[str, float]) -> list[ParamDiff]:

@@ -36,10 +36,9 @@ def run(args) -> int:
     from cfctl.link import open_link
 
     path = Path(args.file)
-    if args.action != "pull" or path.exists():
-        values = paramsync.load_values(path)
-    else:
+    if args.action == "pull" and not path.exists():
         raise InputError(str(path), "", "pull needs an existing file naming the parameters to read")
+    values = paramsync.load_values(path)
     console = Console()
     options = {"connect_timeout_s": args.connect_timeout} if (args.uri or "").split("://")[0] in (
         "udp", "radio", "usb") else {}
@@ -50,8 +49,7 @@ def run(args) -> int:
             console.print(_table(results, f"pushed {len(results)} parameters (read back)"))
             return 0
         if args.action == "pull":
-            pulled = paramsync.pull(link, values)
-            paramsync.save_values(path, pulled)
+            pulled = paramsync.pull_file(link, path)
             console.print(f"read {len(pulled)} parameters into {path}")
             return 0
         rows = paramsync.diff(link, values)

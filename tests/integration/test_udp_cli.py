@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 import yaml
 
@@ -68,3 +70,38 @@ def test_params_push_diff_pull(server, tmp_path, capsys):
     assert "ptest.ro" in capsys.readouterr().err
     bad.write_text("just text")
     assert main(["params", "push", str(bad), "--uri", uri]) == 2
+
+
+PAPER = Path(__file__).resolve().parents[2] / "firmware_params" / "paper.yaml"
+
+
+class GainsVehicle(FakeVehicle):
+    """Fake vehicle carrying the onboard controller's ``ctrlFtsmc.*`` float parameters."""
+
+    def __init__(self):
+        from cfctl.params import firmware_values
+        from sitl.firmware.registry import PARAM_FLOAT
+
+        super().__init__()
+        for full in firmware_values(PAPER):
+            group, name = full.split(".")
+            self.param_values[full] = 0.0
+            self.params.add(group, name, PARAM_FLOAT, lambda full=full: self.param_values[full],
+                            lambda v, full=full: self.param_values.__setitem__(full, v))
+
+
+def test_params_with_gains_file(tmp_path):
+    import shutil
+
+    from cfctl.params import firmware_values
+
+    path = tmp_path / "paper.yaml"
+    shutil.copy(PAPER, path)
+    with CrtpServer(port=0, vehicle_factory=lambda i: GainsVehicle()) as srv:
+        uri = srv.uris[0]
+        assert main(["params", "push", str(path), "--uri", uri]) == 0
+        assert main(["params", "diff", str(path), "--uri", uri]) == 0
+        srv.vehicles[0].param_values["ctrlFtsmc.k1"] = 2.5
+        assert main(["params", "diff", str(path), "--uri", uri]) == 1
+        assert main(["params", "pull", str(path), "--uri", uri]) == 0
+    assert firmware_values(path)["ctrlFtsmc.k1"] == 2.5
