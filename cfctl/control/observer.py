@@ -55,21 +55,23 @@ def observer_update(obs: ObserverGains, state: ObserverState, delta: Vec3, f: Ve
     if not obs.enabled:
         return
     d0, d1, d2 = delta
-    nrm = math.hypot(d0, d1, d2)
+    nrm = (d0 * d0 + d1 * d1 + d2 * d2) ** 0.5
+    if nrm == math.inf:
+        nrm = math.hypot(d0, d1, d2)
     if nrm > 0.0:
         c = -obs.k1 * nrm ** (obs.mu - 1.0) - obs.k2 * nrm ** (obs.lam - 1.0)
     else:
         c = 0.0
-    # explicit Euler of the λ-term is unstable once k2‖Δ‖^(λ−1) dt > 2: never let one period
-    # push Δ past zero (identical to plain Euler whenever |c| dt ≤ 1, i.e. in normal operation)
-    cdt = c * dt
-    if cdt < -1.0:
-        cdt = -1.0
+    # explicit Euler of the λ-term is unstable once k2‖Δ‖^(λ−1) dt > 2 (huge Δ): there, never let
+    # one period push Δ past zero. Plain Euler for ‖Δ‖ ≤ 1 (normal operation, and near Δ = 0
+    # where the μ-term's overshoot settles to a |Δ| ≈ (k1 dt)² chatter).
+    if c * dt < -1.0 and nrm > 1.0:
+        c = -1.0 / dt
     y = state.y
     dh = state.d_hat
-    y[0] += cdt * d0 + dt * (dh[0] + f[0])
-    y[1] += cdt * d1 + dt * (dh[1] + f[1])
-    y[2] += cdt * d2 + dt * (dh[2] + f[2])
+    y[0] += dt * (c * d0 + dh[0] + f[0])
+    y[1] += dt * (c * d1 + dh[1] + f[1])
+    y[2] += dt * (c * d2 + dh[2] + f[2])
     k = obs.k3 * dt
     dh[0] -= k if d0 > 0.0 else (-k if d0 < 0.0 else 0.0)
     dh[1] -= k if d1 > 0.0 else (-k if d1 < 0.0 else 0.0)
