@@ -10,7 +10,7 @@ import sys
 
 import pytest
 
-from cfctl.link.base import SUP_CAN_FLY, SUP_FLYING, SUP_LOCKED, AttitudeCommand
+from cfctl.link.base import SUP_CAN_FLY, SUP_FLYING, SUP_LOCKED
 from cfctl.link.cflib_link import CflibLink
 from sitl.server import CrtpServer
 
@@ -37,6 +37,14 @@ def _wait(link: CflibLink, seconds: float) -> None:
     link.sleep_until(link.now() + seconds)
 
 
+def _ready(link: CflibLink, timeout_s: float = 2.0) -> None:
+    """Wait until the supervisor (auto-arming after boot) reports "can fly", read via cflib."""
+    end = link.now() + timeout_s
+    while not link.supervisor_info() & SUP_CAN_FLY:
+        assert link.now() < end, "supervisor never reported can-fly"
+        _wait(link, 0.02)
+
+
 def test_position_setpoints_move_the_drone(server):
     with CflibLink(server.uris[0]) as link:
         _hold(link, 4.0, lambda: link.send_position(0.3, -0.2, 0.5, 0.0))
@@ -47,6 +55,7 @@ def test_position_setpoints_move_the_drone(server):
 
 def test_high_level_takeoff_and_land(server):
     with CflibLink(server.uris[0]) as link:
+        _ready(link)
         link.takeoff(0.6, 1.5)
         _wait(link, 2.5)
         assert link.state().z_m == pytest.approx(0.6, abs=0.08)
@@ -59,6 +68,8 @@ def test_two_drones_fly_at_once():
     with CrtpServer(port=0, count=2) as srv:
         links = [CflibLink(uri) for uri in srv.uris]
         try:
+            for link in links:
+                _ready(link)
             for link, h in zip(links, (0.4, 0.8), strict=True):
                 link.takeoff(h, 1.5)
             _wait(links[0], 2.5)
@@ -71,15 +82,15 @@ def test_two_drones_fly_at_once():
 
 def test_watchdog_levels_then_locks(server):
     with CflibLink(server.uris[0]) as link:
-        _hold(link, 3.0, lambda: link.send_position(0.0, 0.0, 0.5, 0.0))
-        tilt = AttitudeCommand(roll_rad=math.radians(8), pitch_rad=0.0, yawrate_radps=0.0,
-                               thrust_n=0.30)
-        _hold(link, 0.3, lambda: link.send_attitude(tilt))
-        assert abs(link.state().roll_rad) > math.radians(3)
+        _hold(link, 2.5, lambda: link.send_position(0.0, 0.0, 0.5, 0.0))
+        _hold(link, 0.25, lambda: link.send_position(1.5, 0.0, 0.5, 0.0))  # lean towards +x
         t_stop = link.now()
-        link.sleep_until(t_stop + 1.0)  # > 0.5 s: level-out, still flying
+        link.sleep_until(t_stop + 0.3)  # < 0.5 s: still flying the last setpoint
+        assert abs(link.state().pitch_rad) > math.radians(3)
+        link.sleep_until(t_stop + 1.2)  # > 0.5 s: level-out, height kept, still flying
         s = link.state()
-        assert abs(s.roll_rad) < math.radians(2)
+        assert abs(s.pitch_rad) < math.radians(2) and abs(s.roll_rad) < math.radians(2)
+        assert s.z_m > 0.3
         info = link.supervisor_info()
         assert info & SUP_FLYING and not info & SUP_LOCKED
         link.sleep_until(t_stop + 2.4)  # > 2 s: motors off, locked
