@@ -1,0 +1,105 @@
+"""The paper's FTDO-FTSMC cascade as the SITL's out-of-tree (onboard) controller.
+
+Implements the `sitl.firmware.oot.OotController` protocol with `cfctl.control.cascade.Cascade`:
+position loop at ``gains.pos_rate_hz`` (100 Hz), attitude loop at ``gains.att_rate_hz``
+(500 Hz), on the 1 kHz stabilizer tick; output in force-torque mode (u1 [N], M [N·m]).
+
+Inputs arrive in firmware units and are converted with `cfctl.units`: attitude in degrees with
+the legacy pitch sign, gyro in deg/s (right-handed body rates), positions/velocities in SI.
+
+Setpoint handling:
+
+* **stop** (thrust 0 and no axis enabled, e.g. the commander's null setpoint or a stop packet):
+  motors off (zero force and torque) and the controller is reset, so the observers and the
+  command filter start fresh at the next take-off;
+* **absolute position** on x, y and z (full-state setpoints: position, velocity and acceleration
+  feed-forward): the cascade tracks it; yaw absolute (``attitude.yaw``) or rate
+  (``attitude_rate.yaw``, integrated from the yaw at the switch);
+* **anything else** (attitude/rate/velocity setpoints this controller does not implement): safe
+  fallback, hold the position latched at the first such tick with zero velocity, and count it in
+  ``fallback_ticks``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from cfctl import units
+from cfctl.control.cascade import Cascade, CascadeOutput
+from cfctl.control.gains import FtsmcGains
+from cfctl.control.types import Measurement, Reference
+from sitl.firmware.types import Control, Sensors, Setpoint, StabMode, State
+
+_D2R = math.pi / 180.0
+
+
+class FtsmcOotController:
+    """Onboard FTSMC for the SITL (``stabilizer.controller = 6``)."""
+
+    def __init__(self, gains: FtsmcGains, tick_hz: float = 1000.0):
+        self.gains = gains
+        self.cascade = Cascade(gains, tick_hz=tick_hz)
+        self.dt = 1.0 / tick_hz
+        self.last: CascadeOutput | None = None
+        self.fallback_ticks = 0
+        self._hold: tuple[float, float, float] | None = None
+        self._yaw_d: float | None = None
+        self._running = False
+
+    # --- OotController protocol -------------------------------------------------------------------
+
+    def init(self) -> None:
+        """Forget everything (observers, filter, held position, integrated yaw)."""
+        self.cascade.reset()
+        self.last = None
+        self._hold = None
+        self._yaw_d = None
+        self._running = False
+
+    def test(self) -> bool:
+        return True
+
+    def update(self, setpoint: Setpoint, sensors: Sensors, state: State, tick: int) -> Control:
+        """One 1 kHz tick: firmware units in, force-torque out."""
+        mode = setpoint.mode
+        if setpoint.thrust == 0.0 and not any(mode.key()):
+            if self._running:
+                self.init()
+            return Control.force_torque(0.0, 0.0, 0.0, 0.0)
+        self._running = True
+        att = state.attitude
+        meas = Measurement(
+            (state.position.x, state.position.y, state.position.z),
+            (state.velocity.x, state.velocity.y, state.velocity.z),
+            (att.roll * _D2R, units.pitch_from_firmware(att.pitch), att.yaw * _D2R),
+            (sensors.gyro.x * _D2R, sensors.gyro.y * _D2R, sensors.gyro.z * _D2R),
+        )
+        ref = self._reference(setpoint, meas)
+        out = self.cascade.step(ref, meas)
+        self.last = out
+        return Control.force_torque(out.thrust_n, *out.torque)
+
+    # --- helpers ----------------------------------------------------------------------------------
+
+    def _reference(self, sp: Setpoint, meas: Measurement) -> Reference:
+        mode = sp.mode
+        absolute = mode.x == StabMode.ABS and mode.y == StabMode.ABS and mode.z == StabMode.ABS
+        if mode.yaw == StabMode.ABS:
+            yaw, yaw_rate = sp.attitude.yaw * _D2R, 0.0
+            self._yaw_d = None
+        else:
+            yaw_rate = sp.attitude_rate.yaw * _D2R if mode.yaw == StabMode.VELOCITY else 0.0
+            if self._yaw_d is None:
+                self._yaw_d = meas.euler[2]
+            self._yaw_d = units.wrap_pi(self._yaw_d + yaw_rate * self.dt)
+            yaw = self._yaw_d
+        if absolute:
+            self._hold = None
+            return Reference((sp.position.x, sp.position.y, sp.position.z),
+                             (sp.velocity.x, sp.velocity.y, sp.velocity.z),
+                             (sp.acceleration.x, sp.acceleration.y, sp.acceleration.z),
+                             yaw=yaw, yaw_rate=yaw_rate)
+        self.fallback_ticks += 1
+        if self._hold is None:
+            self._hold = meas.p
+        return Reference(self._hold, yaw=yaw)
