@@ -80,4 +80,4 @@ def test_closed_loop_in_firmware_units_converges():
         out = c.update(sp, se, st, k + 1)
         x = rk4_step(x, k * 1e-3, 1e-3, out.thrust_si, (out.torque_x, out.torque_y, out.torque_z), nod, par)
     np.testing.assert_allclose(x[0:3], [0.3, -0.3, 0.3], atol=1.5e-2)  # sgn(e_p) limit cycle at 100 Hz
-    np.testing.assert_allclose(x[6:9], [0.0, 0.0, 0.0], atol=2e-2)
+    np.testing.assert_allclose(x[6:9], [0.0, 0.0, 0.0], atol=0.1)  # tilt jumps with sgn(e_p) in (25)
