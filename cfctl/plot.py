@@ -1,0 +1,134 @@
+"""Figures of flight logs (matplotlib, an optional extra: ``pip install 'cfctl[plot]'``).
+
+`plot_log` draws, for the columns a log has: desired vs actual position per axis, attitude
+(measured and commanded), the thrust command, the observer estimates (``d1*_hat*``, ``d2*_hat*``)
+and the sliding variables (``s1*``, ``s2*``). With a second log (``compare``) its curves are
+overlaid dashed, e.g. a SITL flight against a real one. `plot_histogram` draws the settling-time
+distribution of a sweep against the theoretical bound.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from cfctl.errors import InputError
+from cfctl.flightlog import FlightLog
+
+MATPLOTLIB_HINT = "matplotlib is not installed: pip install 'cfctl[plot]' (or pip install matplotlib)"
+
+
+def _pyplot():
+    """matplotlib.pyplot with a file backend, or InputError (exit 2) when it is missing."""
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg", force=True)
+        import matplotlib.pyplot as plt
+    except ImportError:
+        raise InputError("matplotlib", "", MATPLOTLIB_HINT) from None
+    return plt
+
+
+OBSERVER_RE = re.compile(r"^d[12][a-z]+_hat")
+SURFACE_RE = re.compile(r"^s[12][a-z]+$")
+
+
+def _rows(log: FlightLog) -> np.ndarray:
+    if "phase" in log:
+        m = log.phase_mask("mission")
+        if m.any():
+            return np.flatnonzero(m)
+    return np.arange(len(log))
+
+
+def _panels(log: FlightLog) -> list[tuple[str, list[tuple[str, str | None]]]]:
+    """(title, [(column, reference column or None)]) for the columns the log has."""
+    cols = log.columns
+    panels: list[tuple[str, list[tuple[str, str | None]]]] = []
+    for ax in ("x", "y", "z"):
+        if f"{ax}_m" in cols:
+            panels.append((f"{ax} [m]", [(f"{ax}_m", f"{ax}_ref_m" if f"{ax}_ref_m" in cols else None)]))
+    att = [(c, r if r in cols else None) for c, r in (("roll_rad", "cmd_roll_rad"),
+                                                       ("pitch_rad", "cmd_pitch_rad"),
+                                                       ("yaw_rad", "yaw_ref_rad")) if c in cols]
+    if att:
+        panels.append(("attitude [rad]", att))
+    cmd = [(c, None) for c in ("cmd_thrust_n",) if c in cols and np.isfinite(cols[c]).any()]
+    if cmd:
+        panels.append(("thrust command [N]", cmd))
+    obs = [(c, None) for c in cols if OBSERVER_RE.match(c) and np.isfinite(cols[c]).any()]
+    if obs:
+        panels.append(("observer estimates", obs))
+    srf = [(c, None) for c in cols if SURFACE_RE.match(c) and np.isfinite(cols[c]).any()]
+    if srf:
+        panels.append(("sliding variables", srf))
+    return panels
+
+
+def plot_log(log: FlightLog, out: str | Path, compare: FlightLog | None = None,
+             title: str | None = None) -> Path:
+    """Write a PNG of ``log`` (and ``compare`` dashed) to ``out``; returns the path."""
+    plt = _pyplot()
+    panels = _panels(log)
+    if not panels:
+        raise InputError(str(log.path), "header", "no plottable columns (x_m, roll_rad, …)")
+    fig, axes = plt.subplots(len(panels), 1, figsize=(10, 2.2 * len(panels) + 0.6), sharex=True,
+                             squeeze=False)
+    rows = _rows(log)
+    t = log["t_s"][rows]
+    crow = _rows(compare) if compare is not None else None
+    for ax, (name, series) in zip(axes[:, 0], panels, strict=True):
+        for i, (col, ref) in enumerate(series):
+            color = f"C{i}"
+            ax.plot(t, log[col][rows], color=color, lw=1.2, label=col)
+            if ref is not None:
+                ax.plot(t, log[ref][rows], color=color, lw=0.9, ls=":", label=ref)
+            if compare is not None and col in compare:
+                ax.plot(compare["t_s"][crow], compare[col][crow], color=color, lw=1.0, ls="--",
+                        alpha=0.8, label=f"{col} (B)")
+        ax.set_ylabel(name)
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="upper right", fontsize=7, ncol=3)
+    axes[-1, 0].set_xlabel("t [s]")
+    head = title or str(log.path)
+    if compare is not None:
+        head += f"  —  dashed: {compare.path}"
+    fig.suptitle(head, fontsize=9)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def plot_histogram(samples: Mapping[str, np.ndarray], bounds: Mapping[str, float], out: str | Path,
+                   title: str = "", xlabel: str = "settling time [s]",
+                   order: Sequence[str] | None = None) -> Path:
+    """One histogram per key of ``samples`` (finite values), with its bound as a vertical line."""
+    plt = _pyplot()
+    keys = list(order or samples.keys())
+    fig, axes = plt.subplots(len(keys), 1, figsize=(8, 2.0 * len(keys) + 0.6), squeeze=False)
+    for ax, k in zip(axes[:, 0], keys, strict=True):
+        v = np.asarray(samples[k], dtype=float)
+        v = v[np.isfinite(v)]
+        if v.size:
+            ax.hist(v, bins=60, color="C0", alpha=0.8)
+        b = bounds.get(k)
+        if b is not None and np.isfinite(b):
+            ax.axvline(b, color="C3", lw=1.5, label=f"bound {b:.2f} s")
+            ax.legend(loc="upper right", fontsize=8)
+        ax.set_ylabel(k, fontsize=8)
+        ax.grid(True, alpha=0.3)
+    axes[-1, 0].set_xlabel(xlabel)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
