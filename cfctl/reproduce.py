@@ -75,6 +75,9 @@ class Sec51Result:
     d1_hat: np.ndarray
     d2: np.ndarray
     d2_hat: np.ndarray
+    d1_eff: np.ndarray
+    """What the position observer actually sees [m/s²], (N, 3): D1 + u1/m R(Θ)E_z − Ũ1, i.e. the
+    disturbance plus the attitude-tracking mismatch between the applied and the commanded Ũ1."""
     u1: np.ndarray
     torque: np.ndarray
     gains: FtsmcGains
@@ -88,7 +91,7 @@ def run_sec51(gains: FtsmcGains | None = None, T: float = 10.0, dt: float = DT) 
     par = IdealParams(g.mass_kg, g.inertia, g.g)
     n = int(round(T / dt))
     x = [0.0] * 12
-    out = np.zeros((n, 26))
+    out = np.zeros((n, 29))
     for k in range(n):
         t = k * dt
         ct, st = 0.5 * math.cos(t), 0.5 * math.sin(t)
@@ -100,10 +103,20 @@ def run_sec51(gains: FtsmcGains | None = None, T: float = 10.0, dt: float = DT) 
         tr = o.att.theta_ref
         out[k] = (t, x[0] - ct, x[1] - ct, x[2] - ct, x[6] - tr[0], x[7] - tr[1], x[8] - tr[2],
                   x[6] - o.pos.roll_d, x[7] - o.pos.pitch_d, x[8] - o.pos.yaw_d,
-                  *d1, *o.pos.d_hat, *d2, *o.att.d_hat, o.thrust_n, *o.torque)
+                  *d1, *o.pos.d_hat, *d2, *o.att.d_hat, o.thrust_n, *o.torque,
+                  *_thrust_mismatch(x, o.thrust_n / g.mass_kg, o.pos.u_virtual, d1))
         x = rk4_step(x, t, dt, o.thrust_n, o.torque, paper_disturbance, par)
     return Sec51Result(out[:, 0], out[:, 1:4], out[:, 4:7], out[:, 7:10], out[:, 10:13],
-                       out[:, 13:16], out[:, 16:19], out[:, 19:22], out[:, 22], out[:, 23:26], g)
+                       out[:, 13:16], out[:, 16:19], out[:, 19:22], out[:, 26:29], out[:, 22],
+                       out[:, 23:26], g)
+
+
+def _thrust_mismatch(x, a, u, d1):
+    phi, th, psi = x[6], x[7], x[8]
+    sf, cf, st, ct, sp, cp = (math.sin(phi), math.cos(phi), math.sin(th), math.cos(th), math.sin(psi),
+                              math.cos(psi))
+    return (d1[0] + (sf * sp + cf * cp * st) * a - u[0], d1[1] + (cf * st * sp - cp * sf) * a - u[1],
+            d1[2] + cf * ct * a - u[2])
 
 
 def summarize_sec51(r: Sec51Result, L1: float = 1.0, L2: float = 1.0, t_conv: float = 5.0) -> dict:
@@ -117,11 +130,14 @@ def summarize_sec51(r: Sec51Result, L1: float = 1.0, L2: float = 1.0, t_conv: fl
         s["axes"][ax] = {f"settle_{tol:g}_s": settle_time(t, r.e_p[:, i], tol) for tol in TOLS}
         s["axes"][ax]["max_abs_err_after_m"] = float(np.abs(r.e_p[k, i]).max())
         s["axes"][ax]["obs_err_after_mps2"] = float(np.abs(r.d1_hat[k, i] - r.d1[k, i]).max())
+        s["axes"][ax]["obs_err_vs_seen_after_mps2"] = float(np.abs(r.d1_hat[k, i] - r.d1_eff[k, i]).max())
+        s["axes"][ax]["obs_err_rms_after_mps2"] = float(np.sqrt(np.mean((r.d1_hat[k, i] - r.d1[k, i]) ** 2)))
     for i, ax in enumerate(("roll", "pitch", "yaw")):
         d = {f"settle_{tol:g}_s": settle_time(t, r.e_theta[:, i], tol) for tol in TOLS}
         d.update({f"settle_cmd_{tol:g}_s": settle_time(t, r.e_theta_cmd[:, i], tol) for tol in TOLS})
         d["max_abs_err_after_rad"] = float(np.abs(r.e_theta[k, i]).max())
         d["obs_err_after_radps2"] = float(np.abs(r.d2_hat[k, i] - r.d2[k, i]).max())
+        d["obs_err_rms_after_radps2"] = float(np.sqrt(np.mean((r.d2_hat[k, i] - r.d2[k, i]) ** 2)))
         s["axes"][ax] = d
     s["peak_u1_n"] = float(r.u1.max())
     s["min_u1_n"] = float(r.u1.min())
