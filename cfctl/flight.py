@@ -153,6 +153,7 @@ class FlightRunner:
         self._overruns = 0
         self._max_tilt = 0.0
         self._low_batt_since: float | None = None
+        self._stops_sent = 0
         self._t0 = 0.0
         self._phase = "preflight"
         diag_cols = self._diagnostic_columns()
@@ -330,6 +331,7 @@ class FlightRunner:
                 self.link.send_stop()
             except Exception:  # noqa: BLE001 - the link may already be gone
                 return
+            self._stops_sent += 1
 
     # --- entry point --------------------------------------------------------------------------
 
@@ -375,6 +377,7 @@ class FlightRunner:
             self.log.close(Outcome.ERROR.value, reason=f"{type(exc).__name__}: {exc}")
             raise
         self.log.close(outcome.value, reason=reason, overruns=self._overruns,
+                       stop_setpoints_sent=self._stops_sent,
                        max_tilt_deg=units.deg(self._max_tilt), link=_health_dict(self.link))
         return FlightResult(outcome, reason, self.log.path, self.log.rows, self._overruns, self._max_tilt)
 

@@ -46,9 +46,13 @@ def _sitl_uri(uri: str, mission: Mission) -> str:
     opts = dict(parse_qsl(query))
     if sim.disturbance != "none":
         opts.setdefault("disturbance", sim.disturbance)
-    if sim.initial_state is not None:
-        for k, v in sim.initial_state.model_dump().items():
-            opts.setdefault(f"{k}0", str(v))
+    init = sim.initial_state
+    if init is not None:
+        if (init.vx, init.vy, init.vz) != (0.0, 0.0, 0.0):
+            raise InputError(mission.path, "simulation.initial_state",
+                             "an initial velocity needs the ideal model (cfctl reproduce)")
+        for axis in ("x", "y", "z"):
+            opts.setdefault(f"{axis}0", str(getattr(init, axis)))
     return base + ("?" + urlencode(opts) if opts else "")
 
 
@@ -60,7 +64,7 @@ def _log_path(arg: str | None, mission: Mission) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    from cfctl.controllers import load_controller_params, make_host_controller
+    from cfctl.controllers import load_controller_params, make_host_controller, params_summary
 
     mission = load_mission(args.mission)
     if mission.spec.simulation.model == "ideal":
@@ -70,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     if args.rate is not None and not 1.0 <= args.rate <= 500.0:
         raise InputError("--rate", str(args.rate), "must be between 1 and 500 Hz")
     params_path = Path(args.params) if args.params else DEFAULT_PARAMS
-    params = load_controller_params(params_path)
+    params = load_controller_params(params_path, console=Console(stderr=True))
     mode = Mode(args.mode)
     uri = args.uri or default_uri()
     err = Console(stderr=True)
@@ -85,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     link = open_link(uri, **_link_options(uri, mode, args.controller, params))
     try:
         runner = FlightRunner(link, mission, log_path, options, controller,
-                              meta={"params": {"path": str(params_path), "values": params.summary()}})
+                              meta={"params": {"path": str(params_path), "values": params_summary(params)}})
         live = not args.no_live and err.is_terminal
         if live:
             from cfctl.live import LiveView
