@@ -153,6 +153,17 @@ def guard_thrust_vector(gains: FtsmcGains, u1: float, u2: float, u3: float):
     return u1, u2, u3, clamp_u3, sat_tilt, sat_thrust
 
 
+def applied_virtual_control(accel: float, euler: Vec3) -> Vec3:
+    """Ũ1 = (u1/m) R E_z for thrust acceleration ``accel`` = u1/m and attitude (φ, θ, ψ), eqs (6)–(8)."""
+    ph, th, ps = euler
+    cph, sph = math.cos(ph), math.sin(ph)
+    cth, sth = math.cos(th), math.sin(th)
+    cps, sps = math.cos(ps), math.sin(ps)
+    return (accel * (sph * sps + cph * cps * sth),
+            accel * (cph * sth * sps - cps * sph),
+            accel * cph * cth)
+
+
 def position_step(gains: FtsmcGains, state: PositionState, ref: Reference, meas: Measurement,
                   dt: float) -> tuple[PositionState, PositionOutput]:
     """Position FTSMC with FTDO: (12)–(13), (25)–(28), then u1, φ_d, θ_d from (9)–(10).
@@ -193,7 +204,12 @@ def position_step(gains: FtsmcGains, state: PositionState, ref: Reference, meas:
     r = (u1 * sp - u2 * cp) / un if un > 0.0 else 0.0
     roll_d = math.asin(1.0 if r > 1.0 else (-1.0 if r < -1.0 else r))
     dh_used = (dh[0], dh[1], dh[2])
-    observer_update(gains.pos_obs, obs, dl, (u1 - ra[0], u2 - ra[1], u3 - g - ra[2]), dt)
+    # (13) integrates Ũ1 = (u1/m) R E_z with the vehicle's actual attitude (6)-(8), not the
+    # commanded one: while the attitude loop lags, the difference is not a disturbance.
+    a1, a2, a3 = applied_virtual_control(thrust / gains.mass_kg, meas.euler)
+    if not _finite(a1, a2, a3):
+        a1, a2, a3 = u1, u2, u3
+    observer_update(gains.pos_obs, obs, dl, (a1 - ra[0], a2 - ra[1], a3 - g - ra[2]), dt)
     return state, PositionOutput(thrust, roll_d, pitch_d, ref.yaw, (u1, u2, u3), dh_used,
                                  (sx, sy, sz), dl, sat_thrust, sat_tilt, clamp_u3, False)
 
