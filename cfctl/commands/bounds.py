@@ -12,6 +12,7 @@ import json
 import math
 import sys
 import warnings
+from pathlib import Path
 
 from cfctl.control.bounds import design, report
 from cfctl.errors import InputError
@@ -76,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         rep = report(gains, L1, L2)
         text = dump_yaml(gains, L1, L2, name=f"target-{args.target:g}s",
                          description=f"designed by `cfctl bounds --target {args.target:g}` from "
-                                     f"{loaded.source}: bounds (29) and (48) = {args.target:g} s")
+                                     f"{Path(loaded.source).name}: bounds (29) and (48) = {args.target:g} s")
         if args.json:
             print(json.dumps({"target_s": args.target, "params_yaml": text, "bounds": rep}))
         else:
