@@ -48,6 +48,7 @@ __all__ = [
     "SettleTracker",
     "SineDisturbance",
     "STATE_NAMES",
+    "TranslationalBatch",
 ]
 
 STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "wx", "wy", "wz")
@@ -416,6 +417,57 @@ class Cf2Batch(_RigidBodyBatch):
         self.rk4(dt, U, M)
 
 
+class TranslationalBatch(_RigidBodyBatch):
+    """System (11): ṗ = v, v̇ = −g E_z + Ũ1 + D1 with the virtual control Ũ1 applied directly.
+
+    Perfect attitude — the setting Theorem 2 bounds (as `cfctl.control.ideal.translational_rk4_step`).
+    Only the position loop runs; the angle and rate rows stay 0.
+    """
+
+    translational = True
+
+    def __init__(self, n: int, params: IdealParams | None = None,
+                 disturbance: SineDisturbance | None = None):
+        self.params = params or IdealParams()
+        p = self.params
+        super().__init__(n, p.mass_kg, p.inertia, p.g, disturbance)
+        self._a1 = np.empty((3, n))
+        self._a2 = np.empty((3, n))
+
+    def step(self, dt: float, u: np.ndarray) -> None:
+        """RK4 of (11) with Ũ1 (3, N) [m/s²] held over the step (exact for ṗ = v)."""
+        X = self.X
+        t = self.t
+        acc, a2 = self._a1, self._a2
+        np.copyto(acc, u)
+        acc[2] -= self.g
+        if self.dist is not None:
+            # v(t+h) = v + h/6 (a(t) + 4 a(t + h/2) + a(t + h)), p likewise with (a0 + 2 a_half)
+            d0 = self._disturbance_at(t, self._d_t)[0:3]
+            dh = self._disturbance_at(t + 0.5 * dt, self._d_h)[0:3]
+            de = self._disturbance_at(t + dt, self._cached_end)[0:3]
+            np.add(d0, dh, out=a2)
+            a2 += dh
+            a2 *= dt * dt / 6.0
+            X[0:3] += a2                        # h²/6 (d0 + 2 dh)
+            np.multiply(dh, 4.0, out=a2)
+            a2 += d0
+            a2 += de
+            a2 *= dt / 6.0
+        else:
+            a2.fill(0.0)
+        # p += h v + h²/2 ũ;  v += h ũ (+ the disturbance terms above)
+        np.multiply(X[3:6], dt, out=self._tA)
+        X[0:3] += self._tA
+        np.multiply(acc, 0.5 * dt * dt, out=self._tA)
+        X[0:3] += self._tA
+        acc *= dt
+        X[3:6] += acc
+        X[3:6] += a2
+        self.t = t + dt
+        self.trig_valid = False
+
+
 # ------------------------------------------------------------------------------------------------
 # the vectorised FTDO-FTSMC cascade
 # ------------------------------------------------------------------------------------------------
@@ -533,6 +585,8 @@ class BatchCascade:
         self.sat_thrust = np.zeros(n, dtype=bool)
         self.sat_tilt = np.zeros(n, dtype=bool)
         self.sat_torque = np.zeros(n, dtype=bool)
+        self.applied_from_attitude = True
+        """Position FTDO integrates (u1/m) R(Θ) E_z of the measured attitude (False: Ũ1 itself)."""
 
     def reset(self) -> None:
         self.tick = 0
@@ -609,15 +663,16 @@ class BatchCascade:
         np.sign(nrm, out=t1)
         c *= t1
         np.nan_to_num(c, copy=False, nan=0.0)
-        # c dt floored at −1 (the scalar observer's step guard: never overshoot Δ = 0)
-        c *= dt
-        np.maximum(c, -1.0, out=c)
-        # Y += c dt Δ + dt (D̂ + f)
+        # step guard of the scalar observer: for ‖Δ‖ > 1 never let one period push Δ past 0
+        guard = (c * dt < -1.0) & (nrm > 1.0)
+        if guard.any():
+            np.copyto(c, -1.0 / dt, where=guard)
+        # Y += dt (c Δ + D̂ + f)
         F = L.F
         F += DH
-        F *= dt
         np.multiply(D, c, out=L.w)
         F += L.w
+        F *= dt
         Y += F
         # D̂ −= k3 dt sgn(Δ)
         np.sign(D, out=L.w)
@@ -666,9 +721,27 @@ class BatchCascade:
         num /= un
         np.clip(num, -1.0, 1.0, out=num)
         np.arcsin(num, out=self.roll_d)
-        # observer: f = Ũ1 − g E_z − p̈_d
-        np.subtract(u, ref.a, out=L.F)
-        L.F[2] -= g.g
+        # observer: f = Ũ1 − g E_z − p̈_d with the Ũ1 actually applied: (u1/m) R(Θ) E_z of the
+        # measured attitude (6)–(8) on a rigid body, the commanded vector on system (11)
+        F = L.F
+        if self.applied_from_attitude:
+            acc = t[3]
+            np.divide(self.thrust, g.mass_kg, out=acc)
+            sph, sth = S[0], S[1]
+            cph, cth = C[0], C[1]
+            np.multiply(cph, sth, out=t[4])                    # cφ sθ
+            np.multiply(t[4], cps, out=F[0])
+            np.multiply(sph, sps, out=t[5])
+            F[0] += t[5]
+            np.multiply(t[4], sps, out=F[1])
+            np.multiply(cps, sph, out=t[5])
+            F[1] -= t[5]
+            np.multiply(cph, cth, out=F[2])
+            F *= acc
+            F -= ref.a
+        else:
+            np.subtract(u, ref.a, out=F)
+        F[2] -= g.g
         self._observer(g.pos_obs, L, self.pos_dt)
 
     def _guard(self, u: np.ndarray) -> None:
@@ -932,11 +1005,15 @@ class BatchSim:
         """Vehicles whose state became non-finite or whose pitch or roll left (−π/2, π/2)."""
         self._e2 = np.empty(plant.n)
         self._t2 = np.empty(plant.n)
+        self._translational = getattr(plant, "translational", False)
+        self.cascade.applied_from_attitude = not self._translational
         self.steps = 0
 
     def _track(self, t: float) -> None:
         c = self.cascade
-        for L, tr in ((c.pos, self.pos_settle), (c.att, self.att_settle)):
+        loops = ((c.pos, self.pos_settle),) if self._translational else (
+            (c.pos, self.pos_settle), (c.att, self.att_settle))
+        for L, tr in loops:
             e2, t2 = self._e2, self._t2
             E = L.E
             np.multiply(E[0], E[0], out=e2)
@@ -954,10 +1031,17 @@ class BatchSim:
         if ref.fn is not None:
             ref.fn(t, ref)
         S, C = p.trig()
-        u1, M = self.cascade.step(p.X, S, C, ref)
-        if self.track:
-            self._track(t)
-        p.step(self.dt, u1, M)
+        if self._translational:
+            self.cascade.position_step(p.X, S, C, ref, self.cascade.tick == 0)
+            self.cascade.tick += 1
+            if self.track:
+                self._track(t)
+            p.step(self.dt, self.cascade.u)
+        else:
+            u1, M = self.cascade.step(p.X, S, C, ref)
+            if self.track:
+                self._track(t)
+            p.step(self.dt, u1, M)
         self.steps += 1
 
     def run(self, duration_s: float, progress: Callable[[int, int], None] | None = None,

@@ -142,3 +142,52 @@ def test_cf2_model_saturates_and_hovers():
     np.testing.assert_allclose(a * (f[2] + f[3] - f[0] - f[1]), M[0])
     np.testing.assert_allclose(a * (f[1] + f[2] - f[0] - f[3]), M[1])
     np.testing.assert_allclose(k * (f[1] + f[3] - f[0] - f[2]), M[2])
+
+
+def test_translational_batch_matches_scalar_system_11(monkeypatch):
+    """Theorem 2's setting (Ũ1 applied directly) against the scalar position loop on (11).
+
+    On (11) the applied control is the guarded Ũ1 itself, so the scalar observer is fed that
+    vector (the rigid-body path computes it from the measured attitude instead).
+    """
+    from cfctl.control import ftsmc
+
+    last = {}
+    guard = ftsmc.guard_thrust_vector
+
+    def recording_guard(*a):
+        out = guard(*a)
+        last["u"] = out[:3]
+        return out
+
+    monkeypatch.setattr(ftsmc, "guard_thrust_vector", recording_guard)
+    if hasattr(ftsmc, "applied_virtual_control"):
+        monkeypatch.setattr(ftsmc, "applied_virtual_control", lambda accel, euler: last["u"])
+    from cfctl.control.ftsmc import PositionState, position_step
+    from cfctl.control.gains import FREE_VECTOR_LIMITS
+    from cfctl.control.ideal import translational_rk4_step
+    from sitl.batch import TranslationalBatch
+
+    gains = replace(FtsmcGains(), limits=FREE_VECTOR_LIMITS)
+    n = 4
+    rng = np.random.default_rng(2)
+    X0 = np.zeros((12, n))
+    X0[0:3] = rng.uniform(-1, 1, (3, n))
+    X0[3:6] = rng.uniform(-9, 9, (3, n))
+    phases = np.zeros((6, n))
+    phases[0:3] = rng.uniform(0, 2 * math.pi, (3, n))
+    dist = SineDisturbance(phases=phases)
+    plant = TranslationalBatch(n, disturbance=dist)
+    plant.X[...] = X0
+    sim = BatchSim(plant, gains, BatchReference.hold([1.0, 0.0, 0.0]))
+    sim.run(1.5)
+    for i in range(n):
+        st = PositionState.new()
+        x = list(X0[0:6, i])
+        d = dist.scalar(i)
+        ref = Reference((1.0, 0.0, 0.0))
+        for k in range(1500):
+            meas = Measurement(tuple(x[0:3]), tuple(x[3:6]), (0.0, 0.0, 0.0))
+            st, o = position_step(gains, st, ref, meas, 1e-3)
+            x = translational_rk4_step(x, k * 1e-3, 1e-3, o.u_virtual, d, gains.g)
+        np.testing.assert_allclose(plant.X[0:6, i], x, rtol=1e-9, atol=1e-11)
