@@ -34,7 +34,11 @@ position_controller:        # Table 3, eqs (25)-(28)
   n1: 3
   p1: 3
   q1: 5
-  boundary_layer_m: 0.0     # 0 = sgn(e_p) as printed
+  # sat(e_p/0.05) instead of sgn(e_p) in (25) for flight: S1 jumps by 2*alpha1*beta1^1.5 =
+  # 0.32 m/s where e_p crosses 0, which with the attitude loop's lag leaves a 3-5 cm limit
+  # cycle (measured in SITL host mode; README "Reproducing the paper"). 0 = sgn(e_p) as printed;
+  # `cfctl reproduce` always uses the printed law.
+  boundary_layer_m: 0.05
 attitude_controller:        # Table 3, eqs (43)-(47)
   alpha3: 0.25
   beta3: 2.0
