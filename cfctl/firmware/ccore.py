@@ -124,8 +124,8 @@ def host_compiler() -> str | None:
     return None
 
 
-def build_core(out_dir: Path | None = None, src_dir: Path = TEMPLATE_SRC, extra_sources: tuple[Path, ...] = (),
-               extra_flags: tuple[str, ...] = ()) -> Path:
+def build_core(out_dir: Path | None = None, src_dir: Path = TEMPLATE_SRC,
+               extra_sources: tuple[Path, ...] = (), extra_flags: tuple[str, ...] = ()) -> Path:
     """Compile ``ftsmc_core.c`` (+ ``extra_sources``) into a shared library; return its path.
 
     The file name carries a hash of the sources and flags, so a rebuild happens only when they

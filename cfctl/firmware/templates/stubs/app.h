@@ -1,0 +1,7 @@
+/* Minimal stand-in for the firmware's app.h. */
+#ifndef STUB_APP_H
+#define STUB_APP_H
+
+void appMain(void);
+
+#endif /* STUB_APP_H */
