@@ -154,7 +154,7 @@ def summarize_sec51(r: Sec51Result, L1: float = 1.0, L2: float = 1.0, t_conv: fl
 def fig78_gains(target_s: float = 4.0, L: float = 1.0,
                 mass_kg: float = 0.027) -> tuple[FtsmcGains, FtsmcGains]:
     """(FTSMC, switching baseline) both designed to a ``target_s`` bound with :func:`design`."""
-    base = replace(ideal_gains(mass_kg), limits=FREE_VECTOR_LIMITS)
+    base = replace(ideal_gains(mass_kg), limits=FREE_VECTOR_LIMITS, observer_measured_attitude=False)
     ft = design(target_s, L, L, base)
     sw = design(target_s, L, L, switching_gains(base, SWITCHING_K))
     return ft, sw

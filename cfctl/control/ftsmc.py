@@ -206,8 +206,11 @@ def position_step(gains: FtsmcGains, state: PositionState, ref: Reference, meas:
     dh_used = (dh[0], dh[1], dh[2])
     # (13) integrates Ũ1 = (u1/m) R E_z with the vehicle's actual attitude (6)-(8), not the
     # commanded one: while the attitude loop lags, the difference is not a disturbance.
-    a1, a2, a3 = applied_virtual_control(thrust / gains.mass_kg, meas.euler)
-    if not _finite(a1, a2, a3):
+    if gains.observer_measured_attitude:
+        a1, a2, a3 = applied_virtual_control(thrust / gains.mass_kg, meas.euler)
+        if not _finite(a1, a2, a3):
+            a1, a2, a3 = u1, u2, u3
+    else:
         a1, a2, a3 = u1, u2, u3
     observer_update(gains.pos_obs, obs, dl, (a1 - ra[0], a2 - ra[1], a3 - g - ra[2]), dt)
     return state, PositionOutput(thrust, roll_d, pitch_d, ref.yaw, (u1, u2, u3), dh_used,

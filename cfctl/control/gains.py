@@ -122,6 +122,10 @@ class FtsmcGains:
     """Host mode only: ψ̇ command = ψ̇_d − yaw_kp · wrap(ψ − ψ_d) [1/s]."""
     max_yawrate_radps: float = math.radians(200.0)
     """Host mode only: yaw-rate command limit."""
+    observer_measured_attitude: bool = True
+    """Eq. (13) integrates Ũ1 = (u1/m) R(Θ) E_z at the *measured* attitude (its definition (6)–(8));
+    False: the commanded Ũ1 (right when Ũ1 is applied directly, e.g. the translational runs of
+    Figs 7–8; with a lagging attitude loop the observer would then also estimate that lag)."""
     pos_rate_hz: float = 100.0
     """Position loop rate (host and onboard mode; the ideal reproduction uses 1 kHz)."""
     att_rate_hz: float = 500.0
