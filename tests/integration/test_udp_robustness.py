@@ -45,6 +45,19 @@ def _garbage(rng: random.Random, n: int) -> list[bytes]:
     return out
 
 
+BURST = 128
+"""Datagrams sent back to back (well inside the server socket's default receive buffer)."""
+BURST_SLACK = 64
+"""Datagrams a burst may still have in flight before the next one is sent."""
+
+
+def _let_server_catch_up(ep, target: int, timeout_s: float = 0.2) -> None:
+    """Per burst (never per packet): wait until the server has read ``target`` datagrams."""
+    end = time.monotonic() + timeout_s
+    while ep.rx_datagrams < target and time.monotonic() < end:
+        time.sleep(0.0005)
+
+
 def test_garbage_then_real_client():
     rng = random.Random(2)
     datagrams = _garbage(rng, 100_000)
@@ -54,8 +67,8 @@ def test_garbage_then_real_client():
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 16)
         sock.setblocking(False)
         t0 = time.monotonic()
-        for i in range(0, len(datagrams), 500):
-            for d in datagrams[i:i + 500]:
+        for i in range(0, len(datagrams), BURST):
+            for d in datagrams[i:i + BURST]:
                 try:
                     sock.sendto(d, addr)
                 except BlockingIOError:
@@ -65,12 +78,12 @@ def test_garbage_then_real_client():
                     sock.recv(64)
             except BlockingIOError:
                 pass
-            time.sleep(0.002)  # per burst: let the server read rather than the kernel drop
+            _let_server_catch_up(server.endpoints[0], i + BURST - BURST_SLACK)
         sock.close()
         elapsed = time.monotonic() - t0
         ep = server.endpoints[0]
         assert server.running, server.error
-        assert ep.rx_datagrams > 50_000, (ep.rx_datagrams, elapsed)
+        assert ep.rx_datagrams > 90_000, (ep.rx_datagrams, elapsed)
         with CflibLink(server.uris[0]) as link:
             assert link.state() is not None
             link.set_param("ptest.u8", 9)

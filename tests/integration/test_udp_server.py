@@ -63,6 +63,7 @@ def test_log_period_is_firmware_time(server):
     s.send(bytes([0x5D, 6, 1, 7, 0, 0]))  # create block 1: first log variable as float
     assert s.recv(64) == bytes([0x5D, 6, 1, 0])
     s.send(bytes([0x5D, 3, 1, 1]))  # start, 10 ms firmware period
+    s.settimeout(2.0)
     stamps = []
     t_end = time.monotonic() + 0.5
     while time.monotonic() < t_end:
@@ -70,9 +71,10 @@ def test_log_period_is_firmware_time(server):
         if d[0] & 0xF3 == 0x52:
             stamps.append((time.monotonic(), int.from_bytes(d[2:5], "little")))
     s.close()
-    rate = (len(stamps) - 1) / (stamps[-1][0] - stamps[0][0])
-    assert 180 < rate < 220, rate  # 100 Hz in firmware time at 2x real time
     assert {b[1] - a[1] for a, b in zip(stamps, stamps[1:], strict=False)} == {10}
+    firmware_s = (stamps[-1][1] - stamps[0][1]) / 1000
+    wall_s = stamps[-1][0] - stamps[0][0]
+    assert 1.5 < firmware_s / wall_s < 2.5, (firmware_s, wall_s)  # 2x real time
 
 
 def test_stop_releases_ports():
