@@ -7,8 +7,9 @@ cflib lacks for a flight loop: a connection timeout, a flight clock, link-loss d
 link statistics.
 
 Link loss: when no telemetry arrived for ``link_loss_timeout_s`` (or cflib reports the link
-lost), the link is marked lost and every later call except `close` (and `health`) raises
-`LinkError`, so the flight runner stops and exits 1.
+lost), the link is marked lost and every later call raises `LinkError` — except `close`,
+`health` and `send_stop`, which still tries to get a stop setpoint through — so the flight
+runner stops and exits 1.
 """
 
 from __future__ import annotations
@@ -289,9 +290,16 @@ class CflibLink:
         self._sent()
 
     def send_stop(self) -> None:
-        self._check()
-        self._sender.send_stop()
-        self._sent()
+        """Motors off. Best effort even on a lost link (the uplink may still work); never raises
+        there, only once the link is closed."""
+        if self._closed:
+            raise LinkError(f"{self.uri}: link is closed")
+        try:
+            if self.cf.link is not None:
+                self._sender.send_stop()
+                self._sent()
+        except Exception:  # a dead socket: nothing more can be done from here
+            pass
 
     def notify_setpoint_stop(self) -> None:
         self._check()
