@@ -270,3 +270,33 @@ def test_ideal_model_hover_equilibrium():
     x = [0, 0, 1, 0, 0, 0, 0, 0, 0, 0, 0, 0]
     dx = derivatives(x, par.mass_kg * par.g, (0.0, 0.0, 0.0), (0, 0, 0), (0, 0, 0), par)
     np.testing.assert_allclose(dx, np.zeros(12), atol=1e-12)
+
+
+def test_observer_integrates_measured_or_commanded_virtual_control():
+    """(13) with Ũ1 = (u1/m) R(Θ) E_z at the measured attitude (default) or the commanded Ũ1."""
+    ref = Reference((1.0, 0.0, 1.0))
+    for flag in (True, False):
+        g = replace(G, limits=IDEAL_LIMITS, observer_measured_attitude=flag)
+        st, out = position_step(g, PositionState.new(), ref, HOVER, 0.01)  # level vehicle, tilted command
+        u = out.u_virtual
+        applied = (0.0, 0.0, out.thrust_n / g.mass_kg) if flag else u
+        # Y(0) = 0, Δ = 0 → Y(dt) = dt (Ũ_applied − g E_z − p̈_d)
+        want = [0.01 * applied[0], 0.01 * applied[1], 0.01 * (applied[2] - 9.81)]
+        np.testing.assert_allclose(st.obs.y, want, rtol=1e-12, atol=1e-15)
+
+
+def test_reproduce_without_matplotlib_skips_figures(monkeypatch, tmp_path):
+    import cfctl.reproduce as rp
+
+    monkeypatch.setattr(rp, "_plt", lambda: None)
+    monkeypatch.setattr(rp, "run_fig8", lambda boundary_layer=0.0: _short_fig8(rp, boundary_layer))
+    s = rp.reproduce("fig8", tmp_path)
+    assert s["figures_skipped"] and s["figures"] == [] and "fig8" in s
+    assert not list(tmp_path.iterdir())
+
+
+def _short_fig8(rp, boundary_layer=0.0):
+    ft, sw = rp.fig78_gains(4.0)
+    runs = {n: rp.run_translational(g, (0.0, 0.0, -1.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), rp._dist_z, 4.5)
+            for n, g in (("ftsmc", ft), ("switching", sw))}
+    return {"gains": (ft, sw), "runs": runs, "target_s": 4.0, "boundary_layer": boundary_layer}
