@@ -124,34 +124,73 @@ def host_compiler() -> str | None:
     return None
 
 
-def build_core(out_dir: Path | None = None, src_dir: Path = TEMPLATE_SRC,
-               extra_sources: tuple[Path, ...] = (), extra_flags: tuple[str, ...] = ()) -> Path:
-    """Compile ``ftsmc_core.c`` (+ ``extra_sources``) into a shared library; return its path.
+STUBS = Path(__file__).parent / "templates" / "stubs"
+"""Stand-in firmware headers (and ``stub_support.c``) for host builds of the whole app."""
 
-    The file name carries a hash of the sources and flags, so a rebuild happens only when they
-    change. Raises `CfctlError` when no compiler is found or the compile fails (the compiler's
-    diagnostics in the message).
+
+def compile_shared(sources: list[Path], include_dirs: list[Path], out_dir: Path | None = None,
+                   name: str = "ftsmc", extra_flags: tuple[str, ...] = ()) -> Path:
+    """Compile C ``sources`` into a shared library with `HOST_CFLAGS`; return its path.
+
+    The file name carries a hash of the sources, the headers of ``include_dirs`` and the flags,
+    so a rebuild happens only when they change. Raises `CfctlError` when no compiler is found or
+    the compile fails (the compiler's diagnostics in the message).
     """
     cc = host_compiler()
     if cc is None:
         raise CfctlError("no host C compiler (gcc/cc) found")
-    sources = [src_dir / "ftsmc_core.c", *extra_sources]
     h = hashlib.sha256()
-    for s in [*sources, src_dir / "ftsmc_core.h"]:
-        h.update(s.read_bytes())
+    for s in sources:
+        h.update(s.name.encode() + b"\0" + s.read_bytes())
+    for d in include_dirs:
+        for hdr in sorted(d.glob("*.h")):
+            h.update(hdr.name.encode() + b"\0" + hdr.read_bytes())
     h.update(" ".join(HOST_CFLAGS + extra_flags).encode())
     out_dir = Path(out_dir) if out_dir is not None else Path(tempfile.gettempdir()) / "cfctl-ccore"
     out_dir.mkdir(parents=True, exist_ok=True)
-    lib = out_dir / f"libftsmc_{h.hexdigest()[:16]}.so"
+    lib = out_dir / f"lib{name}_{h.hexdigest()[:16]}.so"
     if lib.exists():
         return lib
-    tmp = lib.with_suffix(f".{os.getpid()}.tmp")
-    cmd = [cc, *HOST_CFLAGS, *extra_flags, "-I", str(src_dir), "-o", str(tmp), *map(str, sources), "-lm"]
+    tmp = out_dir / f".{lib.name}.{os.getpid()}.tmp"
+    incs = [a for d in include_dirs for a in ("-I", str(d))]
+    cmd = [cc, *HOST_CFLAGS, *extra_flags, *incs, "-o", str(tmp), *map(str, sources), "-lm"]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
         raise CfctlError(f"C build failed: {' '.join(cmd)}\n{res.stderr}")
     tmp.replace(lib)
     return lib
+
+
+def build_core(out_dir: Path | None = None, src_dir: Path = TEMPLATE_SRC) -> Path:
+    """The portable core alone (``ftsmc_core.c`` of ``src_dir``) as a shared library."""
+    return compile_shared([src_dir / "ftsmc_core.c"], [src_dir], out_dir, "ftsmc_core")
+
+
+def build_app(gains: FtsmcGains, out_dir: Path | None = None, source_name: str = "sitl") -> Path:
+    """The whole exported app (core + firmware adapter) against the stand-in headers.
+
+    Renders the app for ``gains`` into ``out_dir`` (a cache directory by default) and compiles
+    ``src/*.c`` with ``stub_support.c``; returns the shared library's path.
+    """
+    import hashlib as _h
+
+    from cfctl.firmware.generator import render_app
+
+    files = render_app(gains, source_name)
+    key = _h.sha256("".join(k + v for k, v in files.items()).encode()).hexdigest()[:16]
+    root = Path(out_dir) if out_dir is not None else Path(tempfile.gettempdir()) / "cfctl-ccore"
+    app = root / f"app_{key}"
+    src = app / "src"
+    if not (src / "ftsmc_controller.c").exists():
+        src.mkdir(parents=True, exist_ok=True)
+        for rel, text in files.items():
+            if rel.startswith("src/"):
+                p = app / rel
+                tmp = p.with_name(f".{p.name}.{os.getpid()}")
+                tmp.write_text(text, encoding="utf-8")
+                tmp.replace(p)
+    sources = [src / "ftsmc_core.c", src / "ftsmc_controller.c", STUBS / "stub_support.c"]
+    return compile_shared(sources, [src, STUBS], root, "ftsmc_app")
 
 
 P = ct.POINTER
