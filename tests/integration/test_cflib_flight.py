@@ -100,7 +100,8 @@ def test_watchdog_levels_then_locks(server):
         assert link.state().motor_cmd == (0, 0, 0, 0)
 
 
-def test_cli_serve_until_sigint():
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_cli_serve_until_signal(sig):
     proc = subprocess.Popen([sys.executable, "-m", "cfctl", "sitl", "serve", "--port", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
@@ -109,7 +110,7 @@ def test_cli_serve_until_sigint():
         assert uri.startswith("udp://127.0.0.1:")
         with CflibLink(uri) as link:
             assert link.state() is not None
-        proc.send_signal(signal.SIGINT)
+        proc.send_signal(sig)
         assert proc.wait(5) == 0
     finally:
         if proc.poll() is None:
