@@ -39,10 +39,9 @@ def wrap_pi(a: float) -> float:
 
 
 def _finite(*xs: float) -> bool:
-    for x in xs:
-        if not _isfinite(x):
-            return False
-    return True
+    """All finite. One isfinite of the sum (inf − inf = nan); a sum overflowing from finite
+    values of ~1e308 also counts as non-finite, which is the safe side."""
+    return _isfinite(sum(xs))
 
 
 def smc_axis(g: SmcGains, e: float, ev: float) -> tuple[float, float]:
