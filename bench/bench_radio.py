@@ -9,14 +9,15 @@ Measures
     and with transport p99 ≤ 5 ms.
 
 Run: ``python bench/bench_radio.py [--seconds 2] [--json-only]``. Prints JSON, then a table.
-The vehicle is a stub with real firmware-sized tables (no physics), so the numbers are the
-radio path's own cost.
+The latency/rate vehicle is a stub with firmware-sized tables (no physics), so those numbers are
+the radio path's own cost; connection time is also measured against the SITL's VirtualCrazyflie.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import logging
 import statistics
 import struct
 import sys
@@ -161,6 +162,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json-only", action="store_true")
     args = ap.parse_args(argv)
     init_cflib_drivers()
+    logging.getLogger("cflib.crazyflie.toccache").setLevel(logging.ERROR)  # "no cache" is on purpose
     vehicle_box: list[BenchVehicle] = []
 
     def factory(i: int) -> BenchVehicle:
@@ -178,6 +180,10 @@ def main(argv: list[str] | None = None) -> int:
                                for r in args.rates.split(",")]
         finally:
             scf.close_link()
+    with CrtpServer(port=0) as server:  # the SITL's own virtual Crazyflie (its real tables)
+        vcf = server.vehicles[0]
+        result["virtual_crazyflie"] = {"log_vars": len(vcf.log.toc()), "params": len(vcf.params.toc()),
+                                       **connection_times(server.uris[0])}
     ok = [r["rate_hz"] for r in result["loops"]
           if r["dropped"] == 0 and r["transport_ms_p99"] <= 5.0 and r["late_ticks"] <= r["sent"] // 100]
     result["highest_rate_hz_no_drops_p99_le_5ms"] = max(ok) if ok else 0
@@ -197,6 +203,11 @@ def _table(result: dict) -> None:
                   f"fully_connected {c['fully_connected_s_no_cache'] * 1000:.0f} ms (no cache), "
                   f"{c['fully_connected_s_cached'] * 1000:.0f} ms (cached); CflibLink ready "
                   f"{c['cflib_link_ready_s'] * 1000:.0f} ms")
+    v = result["virtual_crazyflie"]
+    console.print(f"sitl.vehicle.VirtualCrazyflie ({v['log_vars']} log, {v['params']} params): "
+                  f"fully_connected {v['fully_connected_s_no_cache'] * 1000:.0f} ms (no cache), "
+                  f"{v['fully_connected_s_cached'] * 1000:.0f} ms (cached); CflibLink ready "
+                  f"{v['cflib_link_ready_s'] * 1000:.0f} ms")
     t = Table("rate Hz", "sent", "dropped", "late", "e2e median ms", "e2e p99 ms",
               "transport median ms", "transport p99 ms")
     for r in result["loops"]:

@@ -15,6 +15,7 @@ runner stops and exits 1.
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import time
 from collections import deque
@@ -34,6 +35,25 @@ RATE_WINDOW_S = 1.0
 """Window over which rx/tx rates are measured."""
 
 _REQUIRED = ("pose", "attitude")
+"""Blocks that must have arrived before `state()` returns a sample."""
+
+_FROM_ENV = "$CFCTL_TOC_CACHE"
+TOC_CACHE_ENV = "CFCTL_TOC_CACHE"
+
+
+def _toc_cache(rw_cache: str | None) -> str | None:
+    """The cache directory to hand cflib (created), or None; cflib's no-cache warning is muted."""
+    if rw_cache == _FROM_ENV:
+        rw_cache = os.environ.get(TOC_CACHE_ENV) or None
+    if rw_cache is not None:
+        try:
+            os.makedirs(rw_cache, exist_ok=True)
+        except OSError:
+            rw_cache = None
+    if rw_cache is None:
+        logging.getLogger("cflib.crazyflie.toccache").setLevel(logging.ERROR)
+    return rw_cache
+
 """Blocks that must have arrived before `state()` returns a sample."""
 
 
@@ -81,14 +101,15 @@ class CflibLink:
         uri: cflib URI (``udp://127.0.0.1:19850``, ``radio://0/80/2M/E7E7E7E7E7``, ``usb://0``).
         connect_timeout_s: limit for reaching ``fully_connected`` and the first telemetry.
         link_loss_timeout_s: telemetry silence after which the link counts as lost.
-        rw_cache: directory for cflib's TOC cache (None: no cache, TOCs downloaded every time).
+        rw_cache: directory for cflib's TOC cache; default ``$CFCTL_TOC_CACHE``, and without it
+            no cache (TOCs downloaded on every connection — < 0.4 s over UDP, seconds by radio).
         blocks: log blocks to request (default `TELEMETRY_BLOCKS`).
         thrust_map: PWM ↔ newton map for `send_attitude` (default: `cfctl.units`).
         param_timeout_s: limit for one parameter read-back.
     """
 
     def __init__(self, uri: str, connect_timeout_s: float = 5.0, link_loss_timeout_s: float = 0.5,
-                 *, rw_cache: str | None = None, blocks: tuple[LogBlock, ...] = TELEMETRY_BLOCKS,
+                 *, rw_cache: str | None = _FROM_ENV, blocks: tuple[LogBlock, ...] = TELEMETRY_BLOCKS,
                  thrust_map: units.ThrustMap = units.DEFAULT_THRUST_MAP,
                  param_timeout_s: float = 1.0):
         try:
@@ -103,6 +124,8 @@ class CflibLink:
         self.link_loss_timeout_s = link_loss_timeout_s
         self.param_timeout_s = param_timeout_s
         self.blocks = blocks
+        names = [b.name for b in blocks]
+        self._required = [n for n in _REQUIRED if n in names] or names
         self._lock = threading.Lock()
         self._values: dict[str, float] = {}
         self._seen: set[str] = set()
@@ -117,7 +140,7 @@ class CflibLink:
         self._first_sample = threading.Event()
         self._failed: str | None = None
         self._t0 = time.monotonic()
-        self.cf = Crazyflie(rw_cache=rw_cache)
+        self.cf = Crazyflie(rw_cache=_toc_cache(rw_cache))
         self._sender = CommandSender(self.cf, thrust_map)
         self._log_configs: list = []
         self._connect()
@@ -206,9 +229,12 @@ class CflibLink:
             self._seen.add(config.name)
             self._last_rx = t
             self._rx.mark(t)
-            if all(name in self._seen for name in _REQUIRED):
-                self._state = state_from_log(self._values, t)
+            if all(name in self._seen for name in self._required):
                 self._first_sample.set()
+                try:
+                    self._state = state_from_log(self._values, t)
+                except KeyError:  # custom blocks without the full state: values() only
+                    pass
 
     # -- loss -----------------------------------------------------------------------------------
 
