@@ -154,3 +154,13 @@ def test_cflib_link_detects_server_loss():
     finally:
         link.close()
         srv.stop()
+
+
+def test_toc_cache_follows_toc_contents(tmp_path):
+    """cflib caches TOCs by CRC: a changed table must not be served from a stale cache file."""
+    for extra in (0, 1, 0):
+        with CrtpServer(port=0, vehicle_factory=lambda i, extra=extra: FakeVehicle(extra_log=extra)) as srv:
+            with CflibLink(srv.uris[0], rw_cache=str(tmp_path)) as link:
+                has = link.cf.log.toc.get_element_by_complete_name("grp0.var0") is not None
+                assert has == bool(extra)
+    assert len(list(tmp_path.glob("*.json"))) == 3  # two log TOCs + one param TOC
