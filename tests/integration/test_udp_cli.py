@@ -105,3 +105,12 @@ def test_params_with_gains_file(tmp_path):
         assert main(["params", "diff", str(path), "--uri", uri]) == 1
         assert main(["params", "pull", str(path), "--uri", uri]) == 0
     assert firmware_values(path)["ctrlFtsmc.k1"] == 2.5
+
+
+@pytest.mark.parametrize("argv", [
+    ["sitl"], ["sitl", "serve", "--count", "0"], ["sitl", "serve", "--realtime-factor", "0"],
+    ["sitl", "serve", "--uri-options", "bogus=1"], ["sitl", "serve", "--port", "70000"],
+])
+def test_sitl_serve_bad_input_exits_2(argv, capsys):
+    assert main(argv) == 2
+    assert "error" in capsys.readouterr().err
