@@ -45,11 +45,13 @@ VehicleFactory = Callable[[int], object]
 """index → a virtual Crazyflie (``router``, ``log``, ``params``, ``t_ms``, ``step(n_ms)``)."""
 
 
-def default_vehicle_factory(uri_options: str = "") -> VehicleFactory:
+def default_vehicle_factory(uri_options: str = "",
+                            oot_factory: Callable[[], object] | None = None) -> VehicleFactory:
     """Factory for `sitl.vehicle.VirtualCrazyflie` configured from a ``sitl://`` query string.
 
     The options are parsed (and rejected with `InputError`) at once; vehicle ``i`` gets
-    ``seed + i`` so several drones do not share one noise sequence.
+    ``seed + i`` so several drones do not share one noise sequence. ``oot_factory()`` makes each
+    vehicle its own out-of-tree (onboard) controller, as a flashed firmware app would provide.
     """
     from sitl.config import SitlConfig
 
@@ -58,7 +60,8 @@ def default_vehicle_factory(uri_options: str = "") -> VehicleFactory:
     def make(index: int):
         from sitl.vehicle import VirtualCrazyflie
 
-        return VirtualCrazyflie(config=dataclasses.replace(config, seed=config.seed + index))
+        return VirtualCrazyflie(config=dataclasses.replace(config, seed=config.seed + index),
+                                oot_controller=oot_factory() if oot_factory is not None else None)
 
     return make
 
@@ -117,11 +120,16 @@ class Endpoint:
 
 
 class CrtpServer:
-    """N virtual Crazyflies on consecutive UDP ports, paced at wall clock × ``realtime_factor``."""
+    """N virtual Crazyflies on consecutive UDP ports, paced at wall clock × ``realtime_factor``.
+
+    ``port=0`` lets the kernel pick free ports (not consecutive). ``uri_options`` and
+    ``oot_factory`` configure the default vehicles; ``vehicle_factory`` replaces them.
+    """
 
     def __init__(self, count: int = 1, port: int = DEFAULT_PORT, host: str = DEFAULT_HOST,
                  realtime_factor: float = 1.0, uri_options: str = "",
-                 vehicle_factory: VehicleFactory | None = None):
+                 vehicle_factory: VehicleFactory | None = None,
+                 oot_factory: Callable[[], object] | None = None):
         if count < 1:
             raise ValueError("count must be at least 1")
         if not realtime_factor > 0:
@@ -130,7 +138,7 @@ class CrtpServer:
         self.host = host
         self.base_port = port
         self.realtime_factor = float(realtime_factor)
-        self._factory = vehicle_factory or default_vehicle_factory(uri_options)
+        self._factory = vehicle_factory or default_vehicle_factory(uri_options, oot_factory)
         self.endpoints: list[Endpoint] = []
         self._selector: selectors.BaseSelector | None = None
         self._thread: threading.Thread | None = None

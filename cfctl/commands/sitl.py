@@ -10,6 +10,7 @@ import threading
 from cfctl.errors import InputError
 
 DEFAULT_PORT = 19850
+DEFAULT_PARAMS = "firmware_params/paper.yaml"
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -27,7 +28,24 @@ def add_parser(sub) -> argparse.ArgumentParser:
                        help="firmware time per wall-clock time (default 1.0)")
     serve.add_argument("--uri-options", default="",
                        help="sitl:// options for every vehicle, e.g. 'seed=1&disturbance=paper'")
+    serve.add_argument("--onboard-controller", choices=["none", "python", "c"], default="none",
+                       help="install the out-of-tree FTSMC as each vehicle's firmware app: the "
+                            "Python reference or the compiled C export (default none: stock PID)")
+    serve.add_argument("--params", default=None,
+                       help="gains for --onboard-controller (default firmware_params/paper.yaml)")
     return p
+
+
+def _oot_factory(args):
+    """A maker of one onboard controller per vehicle, or None for the stock firmware."""
+    if args.onboard_controller == "none":
+        if args.params:
+            raise InputError("--params", args.params, "only used with --onboard-controller")
+        return None
+    from cfctl.controllers import load_controller_params, make_onboard_controller
+
+    params = load_controller_params(args.params or DEFAULT_PARAMS)
+    return lambda: make_onboard_controller(params, args.onboard_controller)
 
 
 def run(args) -> int:
@@ -42,7 +60,8 @@ def run(args) -> int:
     from sitl.server import CrtpServer
 
     server = CrtpServer(count=args.count, port=args.port, host=args.host,
-                        realtime_factor=args.realtime_factor, uri_options=args.uri_options)
+                        realtime_factor=args.realtime_factor, uri_options=args.uri_options,
+                        oot_factory=_oot_factory(args))
     try:
         server.start()
     except OSError as exc:
