@@ -1,0 +1,254 @@
+"""``cfctl sweep``: Monte-Carlo settling times against the fixed-time bounds (29) and (48)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from cfctl.control.gains import FtsmcGains
+from cfctl.errors import InputError
+from cfctl.sweep import ENGINES, MODELS, Case, SweepConfig, SweepRanges, gains_for, run_sweep
+
+
+def add_parser(sub) -> argparse.ArgumentParser:
+    p = sub.add_parser("sweep", help="Monte-Carlo settling times vs the fixed-time bounds",
+                       description="Simulate many initial conditions at once (batched simulator) "
+                                   "and compare the settling times with the bounds (29), (48).")
+    p.add_argument("--n", type=int, default=10_000, help="number of initial conditions (default 10000)")
+    p.add_argument("--model", choices=MODELS, default="ideal",
+                   help="ideal: the paper's model (torques applied, no limits); cf2: Crazyflie 2.0 "
+                        "motors (mixer, saturation, lag); translational: system (11), perfect attitude")
+    p.add_argument("--params", default=None, help="params YAML (default: the paper's Tables 1-3)")
+    p.add_argument("--target", type=float, default=None, metavar="SECONDS",
+                   help="design the gains to a SECONDS bound first (cfctl.control.bounds.design)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--duration", type=float, default=10.0, help="simulated seconds (default 10)")
+    p.add_argument("--rate", type=float, default=1000.0, help="control and RK4 rate [Hz] (default 1000)")
+    p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="write summary.json, settling.npz and settling_hist.png there")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--engine", choices=ENGINES, default="process",
+                   help="process (default, concurrent.futures); dask or ray if installed")
+    p.add_argument("--chunk", type=int, default=1000, help="vehicles per chunk (default 1000)")
+    p.add_argument("--case", default=None, metavar="JSON",
+                   help='run one given initial condition, e.g. \'{"p0":[1,0,0],"v0":[9,0,0]}\'')
+    p.add_argument("--index", type=int, default=None,
+                   help="run only vehicle INDEX of the sweep with --seed (re-run a worst case)")
+    r = SweepRanges()
+    p.add_argument("--pos-err", type=float, default=r.pos_err_m, help="max ‖e_p(0)‖ [m]")
+    p.add_argument("--speed", type=float, default=r.speed_mps, help="max ‖v(0)‖ [m/s]")
+    p.add_argument("--tilt", type=float, default=r.tilt_rad, help="max |φ(0)|, |θ(0)| [rad]")
+    p.add_argument("--yaw", type=float, default=r.yaw_rad, help="max |ψ(0)| [rad]")
+    p.add_argument("--body-rate", type=float, default=r.rate_radps, help="max |ω_i(0)| [rad/s]")
+    p.add_argument("--dist-amplitude", type=float, default=r.dist_amplitude,
+                   help="disturbance amplitude A (0 = none; default 0.5 as Sec. 5.1)")
+    p.add_argument("--phases", choices=("random", "zero"), default=r.phases,
+                   help="disturbance phases: random per channel, or zero (d(0) = 0)")
+    p.add_argument("--pos-tol", default="0.01,0.001", help="bands of ‖e_p‖ [m], comma separated")
+    p.add_argument("--att-tol", default="0.01,0.001", help="bands of ‖e_Θ‖ [rad], comma separated")
+    p.add_argument("--L1", type=float, default=None, help="|ḋ| bound for (29) (default A·ω)")
+    p.add_argument("--L2", type=float, default=None, help="|ḋ| bound for (48) (default A·ω)")
+    return p
+
+
+def build_config(args: argparse.Namespace) -> tuple[SweepConfig, int | None]:
+    """Arguments → (config, workers)."""
+    if args.n < 1:
+        raise InputError("--n", str(args.n), "must be ≥ 1")
+    if not args.duration > 0:
+        raise InputError("--duration", str(args.duration), "must be > 0")
+    if args.workers is not None and args.workers < 1:
+        raise InputError("--workers", str(args.workers), "must be ≥ 1")
+    ranges = SweepRanges(args.pos_err, args.speed, args.tilt, args.yaw, args.body_rate,
+                         args.dist_amplitude, SweepRanges().dist_omega_radps, args.phases)
+    if args.params:
+        from cfctl.params import load_params
+
+        base = load_params(args.params).gains
+    else:
+        base = FtsmcGains()
+    lw = ranges.dist_amplitude * ranges.dist_omega_radps
+    L1 = args.L1 if args.L1 is not None else lw
+    L2 = args.L2 if args.L2 is not None else lw
+    if args.target is not None:
+        if not args.target > 0:
+            raise InputError("--target", str(args.target), "must be > 0 s")
+        from cfctl.control.bounds import design
+
+        base = design(args.target, L1, L2, base)
+    gains = gains_for(args.model, base)
+    cases = None
+    first = 0
+    n = args.n
+    if args.case is not None:
+        cases = (Case.from_json(args.case),)
+        n = 1
+    elif args.index is not None:
+        if args.index < 0:
+            raise InputError("--index", str(args.index), "must be ≥ 0")
+        first, n = args.index, 1
+    cfg = SweepConfig(n=n, model=args.model, gains=gains, seed=args.seed, duration_s=args.duration,
+                      tick_hz=args.rate, ranges=ranges, L1=L1, L2=L2, cases=cases, first_index=first,
+                      pos_tol=_tols("--pos-tol", args.pos_tol), att_tol=_tols("--att-tol", args.att_tol),
+                      rerun_flags=rerun_flags(args))
+    return cfg, args.workers
+
+
+def rerun_flags(args: argparse.Namespace) -> str:
+    """The flags that change the gains, the model or the sampling (for re-run commands)."""
+    out = [f"--model {args.model}", f"--duration {args.duration:g}"]
+    if args.params:
+        out.append(f"--params {args.params}")
+    if args.target is not None:
+        out.append(f"--target {args.target:g}")
+    if args.rate != 1000.0:
+        out.append(f"--rate {args.rate:g}")
+    r = SweepRanges()
+    for flag, val, default in (("--pos-err", args.pos_err, r.pos_err_m), ("--speed", args.speed, r.speed_mps),
+                               ("--tilt", args.tilt, r.tilt_rad), ("--yaw", args.yaw, r.yaw_rad),
+                               ("--body-rate", args.body_rate, r.rate_radps),
+                               ("--dist-amplitude", args.dist_amplitude, r.dist_amplitude)):
+        if val != default:
+            out.append(f"{flag} {val:g}")
+    if args.phases != r.phases:
+        out.append(f"--phases {args.phases}")
+    for flag, val in (("--L1", args.L1), ("--L2", args.L2)):
+        if val is not None:
+            out.append(f"{flag} {val:g}")
+    for flag, val in (("--pos-tol", args.pos_tol), ("--att-tol", args.att_tol)):
+        if val != "0.01,0.001":
+            out.append(f"{flag} {val}")
+    return " ".join(out)
+
+
+def _tols(flag: str, text: str) -> tuple[float, ...]:
+    try:
+        vals = tuple(float(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise InputError(flag, text, "not a comma-separated list of numbers") from None
+    if not vals or any(not v > 0 for v in vals):
+        raise InputError(flag, text, "bands must be > 0")
+    return vals
+
+
+def _f(v, fmt=".3f") -> str:
+    if v is None or (isinstance(v, float) and not math.isfinite(v)):
+        return "—"
+    return format(v, fmt)
+
+
+def _label(key: str) -> str:
+    """``position@0.01m`` → ``pos 0.01 m``."""
+    loop, band = key.split("@")
+    unit = "rad" if band.endswith("rad") else "m"
+    return f"{loop[:3]} {band[: -len(unit)]} {unit}"
+
+
+def render(summary: dict) -> list:
+    c = summary["config"]
+    b = summary["bounds_s"]
+    t = Table(title=f"sweep: {c['n']} initial conditions, model {c['model']}, seed {c['seed']}, "
+                    f"{c['duration_s']:g} s",
+              caption=f"bounds: (29) position {b['position_29']:.3f} s, (48) attitude "
+                      f"{b['attitude_48']:.3f} s; ρ = Spearman rank correlation of the settling "
+                      f"time with ‖e_p(0)‖, ‖v(0)‖")
+    for col in ("band", "settled", "not", "p50 s", "p90 s", "p99 s", "max s", "bound",
+                "> bnd", "ρ e_p0", "ρ v0"):
+        t.add_column(col, justify="right" if col != "band" else "left", no_wrap=True)
+    for key, d in summary["loops"].items():
+        corr = d["correlation"]
+        t.add_row(_label(key), str(d["settled"]), str(d["not_settled"]), _f(d.get("p50_s"), ".2f"),
+                  _f(d.get("p90_s"), ".2f"), _f(d.get("p99_s"), ".2f"), _f(d.get("max_s"), ".2f"),
+                  _f(d["bound_s"], ".2f"), str(d["exceed_bound"]),
+                  _f(corr.get("spearman_ep0"), "+.2f"), _f(corr.get("spearman_ev0"), "+.2f"))
+    w = Table(title="worst case per loop and band (re-run alone with the command)")
+    w.add_column("band", no_wrap=True)
+    w.add_column("t_s [s]", justify="right")
+    w.add_column("‖e_p0‖ m", justify="right")
+    w.add_column("‖v0‖ m/s", justify="right")
+    w.add_column("command")
+    for key, d in summary["loops"].items():
+        if "worst" in d:
+            wc = d["worst"]
+            w.add_row(_label(key), _f(wc["settling_time_s"]), _f(wc["ep0_m"]),
+                      _f(wc["ev0_mps"]), wc["rerun_index"] or wc["rerun"])
+    f = Table(title="error at the end of the run (vehicles that did not fail)")
+    for col in ("loop", "p50", "p90", "p99", "diverged"):
+        f.add_column(col, justify="right" if col != "loop" else "left")
+    for loop in ("position", "attitude"):
+        d = summary.get(f"{loop}_final_error")
+        if d:
+            f.add_row(f"{loop} [{d['unit']}]", _f(d.get("p50"), ".2g"), _f(d.get("p90"), ".2g"),
+                      _f(d.get("p99"), ".2g"), f"{d['diverged']} (> {d['diverged_threshold']:g})")
+    return [t, f, w]
+
+
+def _write_outputs(out: Path, res, summary: dict, console: Console) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    np.savez_compressed(out / "settling.npz", pos_settle=res.pos_settle, att_settle=res.att_settle,
+                        ep0=res.ep0, ev0=res.ev0, eatt0=res.eatt0, failed=res.failed,
+                        pos_final=res.pos_final, att_final=res.att_final)
+    try:
+        from cfctl.plot import plot_histogram
+
+        b = summary["bounds_s"]
+        samples, bounds = {}, {}
+        for key in summary["loops"]:
+            loop, band = key.split("@")
+            tols = res.cfg.pos_tol if loop == "position" else res.cfg.att_tol
+            i = [f"{x:g}" for x in tols].index(band.rstrip("mrad"))
+            arr = res.pos_settle if loop == "position" else res.att_settle
+            samples[key] = arr[i]
+            bounds[key] = b["position_29"] if loop == "position" else b["attitude_48"]
+        c = summary["config"]
+        plot_histogram(samples, bounds, out / "settling_hist.png",
+                       title=f"settling times, {c['n']} initial conditions, model {c['model']}")
+    except InputError as exc:
+        console.print(f"[yellow]no histogram:[/] {exc.reason}")
+
+
+def run(args: argparse.Namespace) -> int:
+    cfg, workers = build_config(args)
+    err = Console(stderr=True)
+    with Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=err, transient=True) as prog:
+        task = prog.add_task("sweep", total=cfg.n)
+        res = run_sweep(cfg, workers=workers, chunk=args.chunk, engine=args.engine,
+                        progress=lambda done, total: prog.update(task, completed=done))
+    summary = _json_safe(res.summary())
+    if args.out:
+        _write_outputs(Path(args.out), res, summary, err)
+    if args.json:
+        print(json.dumps(summary, allow_nan=False))
+    else:
+        con = Console()
+        if not con.is_terminal:
+            con = Console(width=132)
+        for t in render(summary):
+            con.print(t)
+        con.print(f"{cfg.n} vehicles × {cfg.duration_s:g} s in {res.wall_s:.1f} s wall on "
+                  f"{res.workers} worker(s); {summary['vehicle_steps_per_s_per_core'] / 1e6:.2f} M "
+                  f"vehicle-steps/s per core; failed (non-finite or |φ|,|θ| ≥ π/2): {summary['failed']}")
+    return 0
+
+
+def _json_safe(obj):
+    if isinstance(obj, dict):
+        return {k: _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, np.generic):
+        return _json_safe(obj.item())
+    return obj
+
