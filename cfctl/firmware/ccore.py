@@ -52,7 +52,8 @@ class CGains(ct.Structure):
     _fields_ = [("massKg", ct.c_float), ("inertia", F3), ("g", ct.c_float),
                 ("posObs", CObserverGains), ("posSmc", CSmcGains),
                 ("attObs", CObserverGains), ("attSmc", CSmcGains),
-                ("limits", CLimits), ("filterOmega", ct.c_float), ("filterZeta", ct.c_float)]
+                ("limits", CLimits), ("filterOmega", ct.c_float), ("filterZeta", ct.c_float),
+                ("observerMeasuredAttitude", u8)]
 
 
 class CObserverState(ct.Structure):
@@ -113,7 +114,7 @@ def c_gains(g: FtsmcGains) -> CGains:
         g.mass_kg, F3(*g.inertia), g.g, _obs(g.pos_obs), _smc(g.pos_smc), _obs(g.att_obs), _smc(g.att_smc),
         CLimits(lim.max_tilt_rad, lim.max_thrust_n, lim.min_u3_mps2, F3(*lim.max_torque_nm),
                 lim.max_tilt_meas_rad),
-        g.filter_omega_radps, g.filter_zeta)
+        g.filter_omega_radps, g.filter_zeta, int(bool(g.observer_measured_attitude)))
 
 
 def host_compiler() -> str | None:

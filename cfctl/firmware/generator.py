@@ -214,6 +214,7 @@ def _params_header(gains: FtsmcGains, banner: str) -> str:
         "/* limits */ \\",
         f"  {c_float(gains.filter_omega_radps)}, /* filterOmega */ \\",
         f"  {c_float(gains.filter_zeta)}, /* filterZeta */ \\",
+        f"  {int(bool(gains.observer_measured_attitude))}u, /* observerMeasuredAttitude */ \\",
         "}",
         "",
         "#endif /* FTSMC_PARAMS_H */",

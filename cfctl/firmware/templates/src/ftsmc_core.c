@@ -13,9 +13,11 @@
 #define FTSMC_PI 3.14159265358979f
 #define FTSMC_TWO_PI 6.28318530717959f
 
-static inline bool allFinite3(const float v[3])
+/* ftsmc._finite: one isfinite of the sum (inf - inf = nan; an overflowing sum counts as
+ * non-finite, the safe side) */
+static inline bool finiteSum(float sum)
 {
-  return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
+  return isfinite(sum);
 }
 
 static inline float signOf(float x)
@@ -79,20 +81,22 @@ void ftsmcObserverUpdate(const ftsmcObserverGains_t *g, ftsmcObserverState_t *s,
     return;
   }
   const float d0 = delta[0], d1 = delta[1], d2 = delta[2];
-  const float nrm = sqrtf(d0 * d0 + d1 * d1 + d2 * d2);
+  float nrm = sqrtf(d0 * d0 + d1 * d1 + d2 * d2);
+  if (isinf(nrm)) {
+    nrm = hypotf(hypotf(d0, d1), d2);
+  }
   float c = 0.0f;
   if (nrm > 0.0f) {
     c = -g->k1 * powf(nrm, g->mu - 1.0f) - g->k2 * powf(nrm, g->lam - 1.0f);
   }
-  /* explicit Euler of the lambda-term is unstable once k2 |Delta|^(lam-1) dt > 2: never let one
-   * period push Delta past zero (plain Euler whenever |c| dt <= 1, i.e. in normal operation) */
-  float cdt = c * dt;
-  if (cdt < -1.0f) {
-    cdt = -1.0f;
+  /* explicit Euler of the lambda-term is unstable once k2 |Delta|^(lam-1) dt > 2 (huge Delta):
+   * there, never let one period push Delta past zero. Plain Euler for |Delta| <= 1. */
+  if (c * dt < -1.0f && nrm > 1.0f) {
+    c = -1.0f / dt;
   }
-  s->y[0] += cdt * d0 + dt * (s->dHat[0] + f[0]);
-  s->y[1] += cdt * d1 + dt * (s->dHat[1] + f[1]);
-  s->y[2] += cdt * d2 + dt * (s->dHat[2] + f[2]);
+  s->y[0] += dt * (c * d0 + s->dHat[0] + f[0]);
+  s->y[1] += dt * (c * d1 + s->dHat[1] + f[1]);
+  s->y[2] += dt * (c * d2 + s->dHat[2] + f[2]);
   const float k = g->k3 * dt;
   s->dHat[0] -= k * signOf(d0);
   s->dHat[1] -= k * signOf(d1);
@@ -193,9 +197,20 @@ void ftsmcExtract(const ftsmcGains_t *g, const float u[3], float psi, float *thr
   const float un = sqrtf(u[0] * u[0] + u[1] * u[1] + u[2] * u[2]);
   *thrustN = g->massKg * un;
   const float cp = cosf(psi), sp = sinf(psi);
-  *pitchD = atanf((u[0] * cp + u[1] * sp) / u[2]);
-  const float r = (u[0] * sp - u[1] * cp) / un;
+  *pitchD = atanf((u[0] * cp + u[1] * sp) / (u[2] > 1e-9f ? u[2] : 1e-9f));
+  const float r = un > 0.0f ? (u[0] * sp - u[1] * cp) / un : 0.0f;
   *rollD = asinf(r > 1.0f ? 1.0f : (r < -1.0f ? -1.0f : r));
+}
+
+/* ftsmc.applied_virtual_control: U1 = (u1/m) R E_z at attitude (phi, theta, psi), eqs (6)-(8) */
+void ftsmcAppliedVirtualControl(float accel, const float euler[3], float out[3])
+{
+  const float cph = cosf(euler[0]), sph = sinf(euler[0]);
+  const float cth = cosf(euler[1]), sth = sinf(euler[1]);
+  const float cps = cosf(euler[2]), sps = sinf(euler[2]);
+  out[0] = accel * (sph * sps + cph * cps * sth);
+  out[1] = accel * (cph * sth * sps - cps * sph);
+  out[2] = accel * cph * cth;
 }
 
 /* ftsmc.position_step */
@@ -205,7 +220,7 @@ void ftsmcPositionStep(const ftsmcGains_t *g, ftsmcPositionState_t *st, const ft
   const float e[3] = {meas->p[0] - ref->p[0], meas->p[1] - ref->p[1], meas->p[2] - ref->p[2]};
   const float ev[3] = {meas->v[0] - ref->v[0], meas->v[1] - ref->v[1], meas->v[2] - ref->v[2]};
   const float psi = meas->euler[2];
-  if (!(allFinite3(e) && allFinite3(ev) && allFinite3(ref->a) && isfinite(psi) && isfinite(dt)
+  if (!(finiteSum(e[0] + e[1] + e[2] + ev[0] + ev[1] + ev[2] + ref->a[0] + ref->a[1] + ref->a[2] + psi + dt)
         && dt > 0.0f)) {
     positionFallback(g, ref, out);
     return;
@@ -225,7 +240,7 @@ void ftsmcPositionStep(const ftsmcGains_t *g, ftsmcPositionState_t *st, const ft
     ref->a[1] + us[1] - obs->dHat[1],
     g->g + ref->a[2] + us[2] - obs->dHat[2],
   };
-  if (!allFinite3(u)) {
+  if (!finiteSum(u[0] + u[1] + u[2])) {
     st->initialized = 0u;
     positionFallback(g, ref, out);
     return;
@@ -240,7 +255,18 @@ void ftsmcPositionStep(const ftsmcGains_t *g, ftsmcPositionState_t *st, const ft
     out->delta[i] = dl[i];
   }
   out->fallback = 0u;
-  const float f[3] = {u[0] - ref->a[0], u[1] - ref->a[1], u[2] - g->g - ref->a[2]};
+  /* (13) integrates U1 = (u1/m) R E_z with the vehicle's actual attitude (6)-(8), not the
+   * commanded one: while the attitude loop lags, the difference is not a disturbance */
+  float a[3] = {u[0], u[1], u[2]};
+  if (g->observerMeasuredAttitude) {
+    ftsmcAppliedVirtualControl(out->thrustN / g->massKg, meas->euler, a);
+    if (!finiteSum(a[0] + a[1] + a[2])) {
+      a[0] = u[0];
+      a[1] = u[1];
+      a[2] = u[2];
+    }
+  }
+  const float f[3] = {a[0] - ref->a[0], a[1] - ref->a[1], a[2] - g->g - ref->a[2]};
   ftsmcObserverUpdate(&g->posObs, obs, dl, f, dt);
 }
 
@@ -302,9 +328,9 @@ void ftsmcAttitudeStep(const ftsmcGains_t *g, ftsmcAttitudeState_t *st, const ft
 {
   const float phi = meas->euler[0], th = meas->euler[1], psi = meas->euler[2];
   const float wx = meas->omega[0], wy = meas->omega[1], wz = meas->omega[2];
-  if (!(allFinite3(meas->euler) && allFinite3(meas->omega) && isfinite(ref->roll) && isfinite(ref->pitch)
-        && isfinite(ref->yaw) && isfinite(ref->yawRate) && isfinite(ref->yawAcc) && isfinite(dt)
-        && dt > 0.0f)) {
+  if (!finiteSum(phi + th + psi + wx + wy + wz + ref->roll + ref->pitch + ref->yaw + ref->yawRate + ref->yawAcc
+                 + dt)
+      || dt <= 0.0f) {
     st->initialized = 0u;
     attitudeFallback(0.0f, 0.0f, 0.0f, out);
     return;
@@ -382,7 +408,7 @@ void ftsmcAttitudeStep(const ftsmcGains_t *g, ftsmcAttitudeState_t *st, const ft
   float m0 = ixx * (t0 - sth * t2);
   float m1 = iyy * (cphi * t1 + sphi * cth * t2);
   float m2 = izz * (-sphi * t1 + cphi * cth * t2);
-  if (!(isfinite(m0) && isfinite(m1) && isfinite(m2))) {
+  if (!finiteSum(m0 + m1 + m2)) {
     st->initialized = 0u;
     attitudeFallback(phf, thf, ref->yaw, out);
     return;

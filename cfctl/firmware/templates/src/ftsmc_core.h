@@ -65,6 +65,7 @@ typedef struct {
   ftsmcLimits_t limits;
   float filterOmega;  /**< natural frequency of the Theta_d command filter [rad/s] */
   float filterZeta;   /**< damping of that filter */
+  uint8_t observerMeasuredAttitude; /**< 1: (13) integrates (u1/m) R(Theta) E_z at the measured attitude */
 } ftsmcGains_t;
 
 /* ---------------------------------------------------------------- state (memory) */
@@ -187,6 +188,9 @@ void ftsmcExtract(const ftsmcGains_t *g, const float u[3], float psi, float *thr
 
 /** One step of the Theta_d command filter (semi-implicit Euler, 4 sub-steps), in place. */
 void ftsmcFilter2(float *x, float *xd, float target, float w, float z, float dt);
+
+/** U1 = accel R(phi, theta, psi) E_z, eqs (6)-(8) (accel = u1/m [m/s^2]). */
+void ftsmcAppliedVirtualControl(float accel, const float euler[3], float out[3]);
 
 /** Position FTSMC with FTDO: (12)-(13), (25)-(28), (9)-(10). dt = period until the next call [s]. */
 void ftsmcPositionStep(const ftsmcGains_t *g, ftsmcPositionState_t *st, const ftsmcReference_t *ref,
