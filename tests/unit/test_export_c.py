@@ -1,0 +1,248 @@
+"""``cfctl export-c``: app layout, determinism, bad input, no clobbering, firmware-facing checks.
+
+The generated app is compiled here without the firmware tree: ``-fsyntax-only`` against the
+stand-in firmware headers (cfctl/firmware/templates/stubs), and, where ``arm-none-eabi-gcc`` is
+installed, cross-compiled for the Crazyflie's Cortex-M4F with a check that no double-precision
+helper (``__aeabi_d*``) is referenced.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import struct
+import subprocess
+import warnings
+from pathlib import Path
+
+import pytest
+
+from cfctl.cli import main
+from cfctl.control.gains import PAPER_GAINS
+from cfctl.errors import InputError
+from cfctl.firmware import ccore
+from cfctl.firmware.generator import LOG_GROUP, LOG_VARS, NAME_LIMIT, PARAMS, c_float, export_app, render_app
+from cfctl.params import FIRMWARE_GROUP, GainConditionWarning, firmware_param_names, load_gains
+
+REPO = Path(__file__).resolve().parents[2]
+PAPER = REPO / "firmware_params" / "paper.yaml"
+STUBS = ccore.STUBS
+CFLAGS = ["-std=c11", "-Wall", "-Wextra", "-Werror", "-Wdouble-promotion", "-Wfloat-conversion", "-Wshadow"]
+M4 = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard", "-O2"]
+
+
+@pytest.fixture(scope="module")
+def paper_gains():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", GainConditionWarning)
+        return load_gains(PAPER)
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory, paper_gains) -> Path:
+    out = tmp_path_factory.mktemp("app") / "ftsmc_app"
+    export_app(out, paper_gains, "paper.yaml")
+    return out
+
+
+def test_layout(app):
+    names = sorted(str(p.relative_to(app)) for p in app.rglob("*") if p.is_file())
+    assert names == [".gitignore", "Kbuild", "Makefile", "README.md", "app-config", "src/Kbuild",
+                     "src/ftsmc_controller.c", "src/ftsmc_core.c", "src/ftsmc_core.h", "src/ftsmc_params.h"]
+    mk = (app / "Makefile").read_text()
+    assert re.search(r"^CRAZYFLIE_BASE \?=", mk, re.M)
+    assert "OOT_CONFIG := $(PWD)/app-config" in mk
+    assert "include $(CRAZYFLIE_BASE)/tools/make/oot.mk" in mk
+    assert "obj-y += src/" in (app / "Kbuild").read_text()
+    assert "obj-y += ftsmc_controller.o" in (app / "src/Kbuild").read_text()
+    cfg = (app / "app-config").read_text()
+    for line in ("CONFIG_APP_ENABLE=y", "CONFIG_APP_PRIORITY=1", "CONFIG_APP_STACKSIZE=350",
+                 "CONFIG_CONTROLLER_OOT=y"):
+        assert line in cfg.splitlines()
+    readme = (app / "README.md").read_text()
+    assert "make cload" in readme and "stabilizer.controller" in readme and "= 6" in readme
+    ctl = (app / "src/ftsmc_controller.c").read_text()
+    for fn in ("void controllerOutOfTreeInit(void)", "bool controllerOutOfTreeTest(void)",
+               "void controllerOutOfTree(control_t *control, const setpoint_t *setpoint",
+               "void appMain(void)"):
+        assert fn in ctl
+    assert "controlModeForceTorque" in ctl and "RATE_DO_EXECUTE(" in ctl
+    assert "#define FTSMC_POS_RATE POSITION_RATE" in (app / "src/ftsmc_params.h").read_text()
+
+
+def test_banner_names_the_params_file_and_version(app):
+    from cfctl import __version__
+
+    for rel in ("Makefile", "app-config", "README.md", "src/ftsmc_core.c", "src/ftsmc_core.h",
+                "src/ftsmc_controller.c", "src/ftsmc_params.h"):
+        text = (app / rel).read_text()
+        assert f"cfctl {__version__}" in text and "paper.yaml" in text, rel
+
+
+def test_deterministic_and_free_of_absolute_paths(paper_gains, tmp_path):
+    a = render_app(paper_gains, "paper.yaml")
+    b = render_app(paper_gains, str(PAPER))  # an absolute path is reduced to its file name
+    assert a == b
+    export_app(tmp_path / "x", paper_gains, "paper.yaml")
+    export_app(tmp_path / "y", paper_gains, "paper.yaml")
+    for rel in a:
+        assert (tmp_path / "x" / rel).read_bytes() == (tmp_path / "y" / rel).read_bytes()
+    everything = "\n".join(a.values())
+    for needle in (str(REPO), str(Path.home()), "/tmp/", "/work/", "/usr/", "/home/"):
+        assert needle not in everything
+    assert not re.search(r"\b20\d\d-\d\d-\d\d\b|\b\d\d:\d\d:\d\d\b", everything)  # no timestamps
+
+
+def test_gains_are_the_defaults(app, paper_gains):
+    """ftsmc_params.h holds the file's values (float32 round trip) in the struct's field order."""
+    hdr = (app / "src/ftsmc_params.h").read_text()
+    body = hdr[hdr.index("#define FTSMC_DEFAULT_GAINS"):]
+    literals = re.findall(r"(-?\d[\d.e+-]*f|INFINITY)\b", body)
+    floats = [float(x[:-1]) for x in literals if x != "INFINITY"]
+    g = paper_gains
+
+    def f32(x):
+        return struct.unpack("<f", struct.pack("<f", x))[0]
+
+    expect = [g.mass_kg, *g.inertia, g.g, g.pos_obs.k1, g.pos_obs.k2, g.pos_obs.k3, g.pos_obs.mu,
+              g.pos_obs.lam]
+    assert [f32(x) for x in floats[:len(expect)]] == [f32(x) for x in expect]
+    assert c_float(0.1) == "0.1f" and c_float(3.0) == "3.0f" and c_float(float("inf")) == "INFINITY"
+
+
+def test_param_group_covers_every_firmware_name_within_limits(app, paper_gains):
+    names = [f"{FIRMWARE_GROUP}.{p.name}" for p in PARAMS]
+    assert names == list(firmware_param_names(paper_gains))
+    ctl = (app / "src/ftsmc_controller.c").read_text()
+    declared = re.findall(r"PARAM_ADD\((PARAM_\w+), (\w+), ", ctl)
+    assert [n for _, n in declared] == [p.name for p in PARAMS]
+    assert {t for t, _ in declared} <= {"PARAM_FLOAT", "PARAM_UINT8"}
+    for p in PARAMS:
+        assert len(FIRMWARE_GROUP) + len(p.name) <= NAME_LIMIT
+    logs = re.findall(r"LOG_ADD\((LOG_\w+), (\w+), ", ctl)
+    assert [n for _, n in logs] == [v[0] for v in LOG_VARS]
+    for _, n in logs:
+        assert len(LOG_GROUP) + len(n) <= NAME_LIMIT
+    assert {"fallback", "d1x", "d2z", "s1x", "s2z"} <= {n for _, n in logs}
+
+
+# --- CLI ---------------------------------------------------------------------------------------
+
+
+def test_cli_exports(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(REPO)
+    out = tmp_path / "app"
+    assert main(["export-c", "--out", str(out)]) == 0
+    assert (out / "src/ftsmc_core.c").is_file()
+    assert str(out / "Makefile") in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("content, field", [
+    ("version: 1\nvehicle: {mass_kg: -1}\n", "mass_kg"),
+    ("version: 7\n", "version"),
+    ("not: [valid\n", "YAML"),
+])
+def test_cli_bad_params_fail_before_writing(tmp_path, capsys, content, field):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(content)
+    out = tmp_path / "never"
+    assert main(["export-c", "--params", str(bad), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "bad.yaml" in err and field in err
+    assert not out.exists()
+
+
+def test_bad_gains_for_the_firmware_fail_before_writing(tmp_path):
+    import dataclasses
+
+    out = tmp_path / "never"
+    with pytest.raises(InputError, match="rates.position_hz"):
+        export_app(out, dataclasses.replace(PAPER_GAINS, pos_rate_hz=30.0), "x.yaml")
+    with pytest.raises(InputError, match="PARAM_UINT8"):
+        smc = dataclasses.replace(PAPER_GAINS.pos_smc, m=300)
+        export_app(out, dataclasses.replace(PAPER_GAINS, pos_smc=smc), "x.yaml")
+    assert not out.exists()
+
+
+def test_cli_missing_params_file(tmp_path, capsys):
+    assert main(["export-c", "--params", str(tmp_path / "nope.yaml"), "--out", str(tmp_path / "o")]) == 2
+    assert "nope.yaml" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_cli_does_not_clobber_without_force(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(REPO)
+    out = tmp_path / "app"
+    out.mkdir()
+    (out / "keep.txt").write_text("mine")
+    (out / "Makefile").write_text("mine")
+    assert main(["export-c", "--out", str(out)]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert (out / "Makefile").read_text() == "mine"
+    assert not (out / "src").exists()
+    assert main(["export-c", "--out", str(out), "--force"]) == 0
+    assert "oot.mk" in (out / "Makefile").read_text()
+    assert (out / "keep.txt").read_text() == "mine"
+    # an existing empty folder is fine
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["export-c", "--out", str(empty)]) == 0
+
+
+# --- compiling the app without the firmware tree ------------------------------------------------
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="host gcc not installed")
+def test_app_compiles_against_the_stub_headers(app):
+    for src in ("ftsmc_core.c", "ftsmc_controller.c"):
+        cmd = ["gcc", *CFLAGS, "-fsyntax-only", "-I", str(app / "src"), "-I", str(STUBS),
+               str(app / "src" / src)]
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr
+
+
+def test_core_uses_no_firmware_headers_and_no_double(app):
+    for rel in ("src/ftsmc_core.c", "src/ftsmc_core.h"):
+        text = (app / rel).read_text()
+        code = re.sub(r"/\*.*?\*/", "", text, flags=re.S)
+        includes = set(re.findall(r'#include [<"]([^>"]+)[>"]', code))
+        assert includes <= {"ftsmc_core.h", "math.h", "stdbool.h", "stdint.h"}, includes
+        assert not re.search(r"\bdouble\b", code)
+        assert not re.search(r"\b(malloc|calloc|realloc|free)\s*\(", code)
+        # every floating literal carries the f suffix
+        assert not re.findall(r"(?<![\w.])\d+\.\d*(?:e[+-]?\d+)?(?![\w.])", code), rel
+
+
+ARM_GCC = shutil.which("arm-none-eabi-gcc")
+
+
+@pytest.fixture(scope="module")
+def arm_objects(app, tmp_path_factory):
+    if ARM_GCC is None:
+        pytest.skip("arm-none-eabi-gcc not installed (.ci/extras installs gcc-arm-none-eabi)")
+    out = tmp_path_factory.mktemp("m4")
+    objs = {}
+    for src in ("ftsmc_core.c", "ftsmc_controller.c"):
+        obj = out / src.replace(".c", ".o")
+        cmd = [ARM_GCC, *CFLAGS, *M4, "-I", str(app / "src"), "-I", str(STUBS), "-c", "-o", str(obj),
+               str(app / "src" / src)]
+        res = subprocess.run(cmd, capture_output=True, text=True)
+        assert res.returncode == 0, res.stderr
+        objs[src] = obj
+    return objs
+
+
+def test_cortex_m4_build_has_no_double_precision(arm_objects):
+    nm = shutil.which("arm-none-eabi-nm")
+    assert nm, "arm-none-eabi-nm missing next to arm-none-eabi-gcc"
+    for obj in arm_objects.values():
+        syms = subprocess.run([nm, "-u", str(obj)], capture_output=True, text=True, check=True).stdout
+        double_syms = r"__aeabi_d\w+|__aeabi_[fi]2d|\b(sqrt|pow|sin|cos|tan|atan|atan2|asin|fmod|hypot)\b"
+        assert not re.search(double_syms, syms), syms
+    size = shutil.which("arm-none-eabi-size")
+    if size:
+        report = subprocess.run([size, *map(str, arm_objects.values())], capture_output=True,
+                                text=True).stdout
+        print(report)
+        text = sum(int(line.split()[0]) for line in report.splitlines()[1:])
+        assert text < 16 * 1024  # a few kB of flash (the CF2 has 1 MB)
