@@ -7,6 +7,8 @@ import os
 import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -15,6 +17,8 @@ from cfctl.link.cflib_link import CflibLink
 from sitl.server import CrtpServer
 
 pytest.importorskip("sitl.vehicle", reason="needs the real VirtualCrazyflie")
+
+PAPER = Path(__file__).resolve().parents[2] / "firmware_params" / "paper.yaml"
 
 
 @pytest.fixture
@@ -116,3 +120,47 @@ def test_cli_serve_until_signal(sig):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def _booted(vehicle, timeout_s: float = 2.0) -> None:
+    """Let a fresh vehicle finish auto-arming, as one started with `cfctl sitl serve` long before."""
+    end = time.monotonic() + timeout_s
+    while not vehicle.supervisor.can_fly and time.monotonic() < end:
+        time.sleep(0.02)
+    time.sleep(0.3)
+
+
+SHORT_HOVER = """\
+version: 1
+name: short_hover
+description: take off, hold 1.5 s at 0.5 m, land
+start: {x: 0.0, y: 0.0, z: 0.5, yaw: 0.0}
+takeoff: {height_m: 0.5, duration_s: 1.0}
+landing: {height_m: 0.0, duration_s: 1.0}
+segments:
+  - {kind: hold, duration_s: 1.5}
+"""
+
+
+@pytest.mark.parametrize("mode", ["host", "onboard"])
+def test_cfctl_fly_over_udp(tmp_path, mode):
+    """The whole ground station (runner, controllers, CflibLink) over cflib's UDP driver."""
+    import csv
+
+    from cfctl.cli import main
+    from cfctl.controllers import load_controller_params, make_onboard_controller
+
+    mission = tmp_path / "short_hover.yaml"
+    mission.write_text(SHORT_HOVER)
+    log = tmp_path / "flight.csv"
+    oot = None
+    if mode == "onboard":
+        params = load_controller_params(PAPER)
+        oot = lambda: make_onboard_controller(params)  # noqa: E731
+    with CrtpServer(port=0, oot_factory=oot) as srv:
+        _booted(srv.vehicles[0])
+        assert main(["fly", str(mission), "--uri", srv.uris[0], "--mode", mode, "--no-live",
+                     "--log", str(log)]) == 0
+    rows = list(csv.DictReader(log.open()))
+    hold = [float(r["z_m"]) for r in rows if r["phase"] not in ("takeoff", "landing")]
+    assert hold and all(abs(z - 0.5) < 0.1 for z in hold[len(hold) // 2:])
