@@ -30,6 +30,7 @@ from cfctl.control.types import Measurement, Reference
 from cfctl.errors import CfctlError, InputError, LinkError, SafetyAbort
 from cfctl.flightlog import FlightLogWriter
 from cfctl.link.base import (
+    SUP_CAN_FLY,
     SUP_CRASHED,
     SUP_LOCKED,
     SUP_TUMBLED,
@@ -80,6 +81,7 @@ class FlightOptions:
     """Control rate; None = the mission's ``control_rate_hz``."""
     link_loss_timeout_s: float = 0.5
     telemetry_wait_s: float = 5.0
+    arming_timeout_s: float = 3.0
     takeoff_settle_s: float = 1.0
     landing_settle_s: float = 1.0
     low_battery_v: float = 3.0
@@ -282,6 +284,22 @@ class FlightRunner:
         # The RPYT commander ignores thrust until it has seen a zero-thrust setpoint.
         self.link.send_attitude(AttitudeCommand(0.0, 0.0, 0.0, 0.0))
         self.link.notify_setpoint_stop()
+        self._wait_until_can_fly()
+
+    def _wait_until_can_fly(self) -> None:
+        """The high-level commander refuses a take-off until the supervisor allows flight."""
+        t = self._now()
+        deadline = t + self.options.arming_timeout_s
+        while True:
+            s = self._fresh_state()
+            if s.supervisor_info & SUP_CAN_FLY:
+                return
+            if t >= deadline:
+                raise SafetyAbort(
+                    f"the supervisor did not allow flight within {self.options.arming_timeout_s} s "
+                    f"(supervisor.info = {s.supervisor_info:#06x}); check arming and the battery")
+            t += 0.02
+            self.link.sleep_until(self._t0 + t)
 
     def _hl_phase(self, phase: str, duration: float, ref_target: Reference | None) -> None:
         """Log and watch while the high-level commander flies (take-off or landing)."""

@@ -48,15 +48,18 @@ attitude_controller:        # Table 3, eqs (43)-(47)
   n2: 3
   p2: 3
   q2: 5
-  boundary_layer_rad: 0.0
+  boundary_layer_rad: 0.05  # sat(e/0.05) in (43) for flight (same reason as above); 0 = sgn
 rates:
   position_hz: 100          # firmware POSITION_RATE; host mode default
   attitude_hz: 500          # firmware ATTITUDE_RATE (onboard mode)
 command_filter:             # second-order filter giving Θ_d, dΘ_d/dt, d²Θ_d/dt² (paper silent)
-  omega_radps: 100.0
+  # 30 rad/s for flight: with the ~70 ms motor lag of a CF2.0, 100 rad/s asks for Θ̈_d
+  # feed-forward the motors cannot deliver and the attitude loop diverges in onboard mode
+  # (SITL, 1 m step); 30 rad/s tracks it. `cfctl reproduce` uses its own 100 rad/s.
+  omega_radps: 30.0
   zeta: 1.0
 limits:
-  max_tilt_deg: 30.0
+  max_tilt_deg: 20.0        # the firmware PID's own limit; the attitude loop overshoots it by ~12° on 1 m steps
   max_thrust_n: 0.48        # firmware map: 4 x 0.12 N
   min_u3_mps2: 0.5          # guard u~3 > 0 in (10)
   max_torque_nm: [0.01, 0.01, 0.005]

@@ -55,6 +55,9 @@ def test_paper_step_mission_reaches_every_step(tmp_path, mode, controller):
     phases = list(dict.fromkeys(log["phase"]))
     assert phases == ["takeoff", "mission", "landing"]
     assert log["z_m"][0] < 0.05 and log["z_m"][-1] < 0.05
+    # the high-level commander's take-off really lifted the vehicle before the mission began
+    takeoff = log.phase_mask("takeoff")
+    assert log["z_m"][takeoff][-1] == pytest.approx(0.25, abs=0.03)
 
 
 def test_host_ftsmc_logs_observer_and_surface(tmp_path):
