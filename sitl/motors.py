@@ -63,21 +63,30 @@ class Motors:
         return self._prop.force(d * self.vbat)
 
     def set_pwm(self, m1: int, m2: int, m3: int, m4: int) -> None:
-        """New motor PWM ratios (``motor.m1…m4``)."""
-        if (m1, m2, m3, m4) == self.pwm:
+        """New motor PWM ratios (``motor.m1…m4``); only changed motors are re-evaluated."""
+        o1, o2, o3, o4 = self.pwm
+        if m1 == o1 and m2 == o2 and m3 == o3 and m4 == o4:
             return
         self.pwm = (m1, m2, m3, m4)
-        self._refresh()
+        sf = self.static_force
+        if m1 != o1:
+            self.ss1 = sf(m1)
+        if m2 != o2:
+            self.ss2 = sf(m2)
+        if m3 != o3:
+            self.ss3 = sf(m3)
+        if m4 != o4:
+            self.ss4 = sf(m4)
 
     def set_vbat(self, vbat: float) -> None:
         """Battery terminal voltage changed [V]."""
+        if vbat == self.vbat:
+            return
         self.vbat = vbat
-        self._refresh()
-
-    def _refresh(self) -> None:
-        m1, m2, m3, m4 = self.pwm
-        sf = self.static_force
-        self.ss1, self.ss2, self.ss3, self.ss4 = sf(m1), sf(m2), sf(m3), sf(m4)
+        if self._mode is not ThrustMode.IDEAL:
+            m1, m2, m3, m4 = self.pwm
+            sf = self.static_force
+            self.ss1, self.ss2, self.ss3, self.ss4 = sf(m1), sf(m2), sf(m3), sf(m4)
 
     def step(self) -> None:
         """Advance the lag by one tick and update u1 [N] and M [N·m]."""

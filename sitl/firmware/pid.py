@@ -58,38 +58,38 @@ class Pid:
     """FW ``PidObject``: P on error, D on measurement (≥ 2024.10), clamped I, feed-forward."""
 
     __slots__ = ("kp", "ki", "kd", "kff", "i_limit", "output_limit", "dt", "desired", "error",
-                 "prev_measured", "integ", "deriv", "out_p", "out_i", "out_d", "out_ff", "lpf")
+                 "prev_measured", "integ", "deriv", "lpf")
 
     def __init__(self, kp: float, ki: float, kd: float, dt: float, i_limit: float = 5000.0,
                  output_limit: float = 0.0, kff: float = 0.0, lpf_hz: float = 0.0) -> None:
         self.kp, self.ki, self.kd, self.kff = kp, ki, kd, kff
         self.i_limit, self.output_limit, self.dt = i_limit, output_limit, dt
         self.desired = self.error = self.prev_measured = self.integ = self.deriv = 0.0
-        self.out_p = self.out_i = self.out_d = self.out_ff = 0.0
         self.lpf = Lpf2p(1.0 / dt, lpf_hz) if lpf_hz > 0.0 else None
 
     def update(self, measured: float, is_yaw: bool = False) -> float:
         """One update with the current ``desired``; returns the (clamped) output."""
-        e = self.desired - measured
+        desired = self.desired
+        e = desired - measured
         dm = measured - self.prev_measured
         if is_yaw:
             e = wrap180(e)
             dm = wrap180(dm)
         self.error = e
-        self.out_p = self.kp * e
-        deriv = dm / self.dt
-        if self.lpf is not None:
-            deriv = self.lpf.apply(deriv)
-        self.deriv = deriv
-        self.out_d = -self.kd * deriv
-        integ = self.integ + e * self.dt
+        dt = self.dt
+        integ = self.integ + e * dt
         lim = self.i_limit
         if lim != 0.0:
             integ = lim if integ > lim else (-lim if integ < -lim else integ)
         self.integ = integ
-        self.out_i = self.ki * integ
-        self.out_ff = self.kff * self.desired
-        out = self.out_p + self.out_d + self.out_i + self.out_ff
+        out = self.kp * e + self.ki * integ + self.kff * desired
+        kd = self.kd
+        if kd != 0.0:
+            deriv = dm / dt
+            if self.lpf is not None:
+                deriv = self.lpf.apply(deriv)
+            self.deriv = deriv
+            out -= kd * deriv
         ol = self.output_limit
         if ol != 0.0:
             out = ol if out > ol else (-ol if out < -ol else out)
@@ -175,6 +175,7 @@ class PidController:
         self.roll = self.pitch = self.yaw = 0
         self.thrust = 0.0
         self._mode_key: tuple[int, ...] | None = None
+        self._mode_obj = None
         self.vel_sp = (0.0, 0.0, 0.0)
 
     def all_pids(self) -> tuple[Pid, ...]:
@@ -200,11 +201,13 @@ class PidController:
     def update(self, sp, est, tick: int) -> None:
         """``controllerPid`` for one tick. ``sp`` a `Setpoint`, ``est`` the estimator (firmware units)."""
         mode = sp.mode
-        key = (mode.x, mode.y, mode.z, mode.roll, mode.pitch, mode.yaw, mode.quat)
-        if key != self._mode_key:
-            if self._mode_key is not None:
-                self.reset_all(est)
-            self._mode_key = key
+        if mode is not self._mode_obj:
+            self._mode_obj = mode
+            key = (mode.x, mode.y, mode.z, mode.roll, mode.pitch, mode.yaw, mode.quat)
+            if key != self._mode_key:
+                if self._mode_key is not None:
+                    self.reset_all(est)
+                self._mode_key = key
         if tick % 2 == 0:
             if mode.yaw == StabMode.VELOCITY:
                 self.att_yaw = wrap180(self.att_yaw + sp.attitude_rate.yaw * ATTITUDE_DT)

@@ -101,11 +101,20 @@ class PowerStage:
     def output(self) -> tuple[int, int, int, int]:
         """Compensate, cap and floor the requested commands; returns (and stores) the PWM."""
         m1, m2, m3, m4 = self.req
+        tmin = self.tmin_cmd
         if self.compensate:
-            comp = self.compensated
-            m1, m2, m3, m4 = comp(m1), comp(m2), comp(m3), comp(m4)
+            vb = self.vbat_filtered
+            if vb < 2.0:
+                m1 = m2 = m3 = m4 = 0
+            else:
+                k = 65535.0 / vb
+                cache = self._vcache
+                volt = self._voltage
+                m1 = 0 if m1 < tmin else int((cache.get(m1) or volt(m1 if m1 < 65535 else 65535)) * k)
+                m2 = 0 if m2 < tmin else int((cache.get(m2) or volt(m2 if m2 < 65535 else 65535)) * k)
+                m3 = 0 if m3 < tmin else int((cache.get(m3) or volt(m3 if m3 < 65535 else 65535)) * k)
+                m4 = 0 if m4 < tmin else int((cache.get(m4) or volt(m4 if m4 < 65535 else 65535)) * k)
         else:
-            tmin = self.tmin_cmd
             m1, m2, m3, m4 = (m if m >= tmin else 0 for m in (m1, m2, m3, m4))
         hi = max(m1, m2, m3, m4)
         if hi > 65535:

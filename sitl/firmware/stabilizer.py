@@ -82,6 +82,8 @@ class Firmware:
         self.setpoint = NULL_SETPOINT
         """Setpoint the controller used on the last tick (log ``ctrltarget.*``)."""
         self.last_motor_tick: int | None = None
+        self._pwm_sent: tuple[int, int, int, int] | None = None
+        self._pwm_active = False
         self.hl_enabled = 1
         router.register(3, self.rpyt.handle)
         router.register(6, self.localization.handle)
@@ -180,11 +182,18 @@ class Firmware:
             sp = sup.override(sp)
         self.setpoint = sp
         power = self.power
-        power.filter_vbat(self.pm.vbat)
+        power.vbat_filtered += 0.01 * (self.pm.vbat - power.vbat_filtered)
         if self.controller_id == CONTROLLER_ID_PID:
+            # The PID's outputs change only on even ticks (500 Hz; ``control.thrust`` is copied
+            # from the same value on odd ticks), so odd ticks keep the last PWM.
+            if now & 1:
+                if power.pwm is not self._pwm_sent:
+                    self._set_pwm(power.pwm, now)
+                elif self._pwm_active:
+                    self.last_motor_tick = now
+                return
             pid = self.pid
-            if now & 1 == 0:
-                est.update(now)
+            est.update(now)
             pid.update(sp, est, now)
             if sup.motors_allowed:
                 power.mix_legacy(pid.thrust, pid.roll, pid.pitch, pid.yaw)
@@ -208,8 +217,13 @@ class Firmware:
             else:
                 power.stop()
                 pwm = power.pwm
+        self._set_pwm(pwm, now)
+
+    def _set_pwm(self, pwm: tuple[int, int, int, int], now: int) -> None:
         m1, m2, m3, m4 = pwm
-        idle = power.idle_thrust
-        if m1 > idle or m2 > idle or m3 > idle or m4 > idle:
+        idle = self.power.idle_thrust
+        self._pwm_sent = pwm
+        self._pwm_active = m1 > idle or m2 > idle or m3 > idle or m4 > idle
+        if self._pwm_active:
             self.last_motor_tick = now
         self.motors.set_pwm(m1, m2, m3, m4)

@@ -1,0 +1,316 @@
+"""`SitlLink`: the `cfctl.link.base.Link` protocol over an in-process `VirtualCrazyflie`.
+
+Lock-step and deterministic for a seed: ``now()`` is firmware time since the link was opened and
+``sleep_until(t)`` steps the vehicle up to ``t``. Commands go through the same
+`cfctl.link.commands.CommandSender` as a radio flight, i.e. through cflib's own ``Commander``,
+``HighLevelCommander`` and ``Supervisor`` packers; their packets are fed byte-for-byte into the
+emulated firmware's CRTP router. Telemetry is the firmware log registry sampled for every block
+of `cfctl.link.telemetry.TELEMETRY_BLOCKS` at its period in firmware time, converted to the
+block's requested log type, optionally delayed, and turned into a `State` by the same
+`state_from_log` a radio flight uses.
+
+Options: ``SitlLink(uri, *, onboard_controller=None, config=None, telemetry_latency_ms=0,
+blocks=TELEMETRY_BLOCKS, **uri_options)`` — ``onboard_controller`` is an `OotController` to
+install, ``config`` a base `SitlConfig` (the URI's options and ``uri_options`` apply on top).
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from collections import deque
+
+from cflib.crazyflie.commander import Commander
+from cflib.crazyflie.high_level_commander import HighLevelCommander
+from cflib.crazyflie.supervisor import Supervisor
+from cflib.crtp.crtpstack import CRTPPacket
+
+from cfctl import units
+from cfctl.errors import LinkError
+from cfctl.link.base import AttitudeCommand, FullStateSetpoint, LinkHealth, State
+from cfctl.link.commands import CommandSender
+from cfctl.link.telemetry import TELEMETRY_BLOCKS, LogBlock, check_radio_budget, state_from_log
+from sitl.config import SitlConfig
+from sitl.firmware.oot import OotController
+from sitl.firmware.registry import LOG_UINT8, ParamError
+from sitl.vehicle import VirtualCrazyflie
+
+PROTOCOL_VERSION = 12
+
+_FETCH = {"uint8_t": "<B", "uint16_t": "<H", "uint32_t": "<I", "int8_t": "<b", "int16_t": "<h",
+          "int32_t": "<i", "float": "<f", "FP16": "<e"}
+
+
+def _block_sampler(log, block: LogBlock):
+    """A function returning ``{name: value}`` for ``block``, each value read in its storage type
+    and converted to the block's fetch type, as the firmware's ``logRunBlock`` does."""
+    names = [name for name, _ in block.variables]
+    fast, slow = [], []
+    for name, t in block.variables:
+        var = log.var(name)
+        if var.fmt == "<f" and t == "float":
+            fast.append((name, var.getter))
+        else:
+            slow.append((name, var, t))
+    fmt = "<" + "f" * len(fast)
+    pack, unpack = struct.pack, struct.unpack
+
+    def sample() -> dict[str, float]:
+        out = dict(zip([n for n, _ in fast], unpack(fmt, pack(fmt, *[float(g()) for _, g in fast])),
+                       strict=True))
+        for name, var, t in slow:
+            out[name] = fetch_as(t, var.value())
+        return {n: out[n] for n in names}
+
+    return sample
+
+
+def fetch_as(type_name: str, value: float) -> float:
+    """Convert a log value the way the firmware sends it with fetch type ``type_name``
+    (float → float32/half; integers: C truncation toward zero, low bytes kept)."""
+    fmt = _FETCH[type_name]
+    if fmt in ("<f", "<e"):
+        return struct.unpack(fmt, struct.pack(fmt, float(value)))[0]
+    v = int(value) if math.isfinite(value) else 0
+    size = struct.calcsize(fmt)
+    v &= (1 << (8 * size)) - 1
+    if fmt[1].islower() and v >= 1 << (8 * size - 1):
+        v -= 1 << (8 * size)
+    return v
+
+
+class _Platform:
+    def get_protocol_version(self) -> int:
+        return PROTOCOL_VERSION
+
+
+class _Loopback:
+    """The slice of a cflib ``Crazyflie`` that the commanders need, wired to the router."""
+
+    def __init__(self, vehicle: VirtualCrazyflie) -> None:
+        self._vehicle = vehicle
+        self._callbacks: dict[int, list] = {}
+        self.platform = _Platform()
+        self.packets = 0
+        self.commander = Commander(self)
+        self.high_level_commander = HighLevelCommander(self)
+        self.supervisor = Supervisor(self)
+
+    def add_port_callback(self, port: int, cb) -> None:
+        self._callbacks.setdefault(port, []).append(cb)
+
+    def remove_port_callback(self, port: int, cb) -> None:
+        if cb in self._callbacks.get(port, []):
+            self._callbacks[port].remove(cb)
+
+    def send_packet(self, pk: CRTPPacket) -> None:
+        self.packets += 1
+        self._vehicle.router.receive(pk.header, bytes(pk.data))
+        self.deliver()
+
+    def deliver(self) -> None:
+        """Hand queued firmware replies to the registered port callbacks."""
+        for header, payload in self._vehicle.router.drain():
+            pk = CRTPPacket(header, payload)
+            for cb in list(self._callbacks.get(pk.port, ())):
+                cb(pk)
+
+
+class SitlLink:
+    """In-process, lock-step link to a `VirtualCrazyflie` (URI ``sitl://?…``)."""
+
+    def __init__(self, uri: str = "sitl://", *, onboard_controller: OotController | None = None,
+                 config: SitlConfig | None = None, telemetry_latency_ms: int = 0,
+                 blocks: tuple[LogBlock, ...] = TELEMETRY_BLOCKS,
+                 thrust_map: units.ThrustMap = units.DEFAULT_THRUST_MAP, **uri_options) -> None:
+        self.uri = uri
+        cfg = SitlConfig.from_uri(uri)
+        if config is not None:
+            cfg = SitlConfig.from_options(_query(uri), source=uri, base=config)
+        if uri_options:
+            cfg = SitlConfig.from_options(uri_options, source="SitlLink options", base=cfg)
+        self.config = cfg
+        try:
+            check_radio_budget(blocks)
+        except ValueError as exc:
+            raise LinkError(f"telemetry does not fit the radio: {exc}") from None
+        self.vehicle = VirtualCrazyflie(cfg, oot_controller=onboard_controller)
+        if "radio.isConnected" not in self.vehicle.log:
+            self.vehicle.log.add("radio", "isConnected", LOG_UINT8, lambda: 1)
+        for b in blocks:
+            for name, _ in b.variables:
+                if name not in self.vehicle.log:
+                    raise LinkError(f"{uri}: firmware has no log variable {name}")
+        self.blocks = blocks
+        self.telemetry_latency_ms = int(telemetry_latency_ms)
+        self._cf = _Loopback(self.vehicle)
+        self._sender = CommandSender(self._cf, thrust_map)
+        self._t0 = self.vehicle.t_ms
+        self._due = [self._t0 for _ in blocks]
+        self._samplers = [_block_sampler(self.vehicle.log, b) for b in blocks]
+        self._pending: deque[tuple[int, int, dict]] = deque()
+        self._values: dict[str, float] = {}
+        self._sample_t_ms: int | None = None
+        self._rx_ms: int | None = None
+        self._rx_count = 0
+        self._state: State | None = None
+        self._closed = False
+        self._sample_due()
+
+    # --- time ----------------------------------------------------------------------------------
+    def now(self) -> float:
+        return (self.vehicle.t_ms - self._t0) / 1000.0
+
+    def sleep_until(self, t_s: float) -> None:
+        """Step the vehicle to flight time ``t_s`` (whole ms), sampling telemetry on the way."""
+        self._check()
+        target = self._t0 + int(math.floor(t_s * 1000.0 + 1e-6))
+        v = self.vehicle
+        while v.t_ms < target:
+            nxt = min(min(self._due), target)
+            if self._pending:
+                nxt = min(nxt, self._pending[0][0])
+            if nxt > v.t_ms:
+                v.step(nxt - v.t_ms)
+            self._sample_due()
+        self._cf.deliver()
+
+    def _sample_due(self) -> None:
+        now = self.vehicle.t_ms
+        for i, b in enumerate(self.blocks):
+            if self._due[i] <= now:
+                vals = self._samplers[i]()
+                self._pending.append((now + self.telemetry_latency_ms, now, vals))
+                self._due[i] = now + b.period_ms
+        while self._pending and self._pending[0][0] <= now:
+            _, t_sample, vals = self._pending.popleft()
+            self._values.update(vals)
+            self._sample_t_ms = t_sample
+            self._rx_ms = now
+            self._rx_count += 1
+            self._state = None
+
+    # --- telemetry -----------------------------------------------------------------------------
+    def state(self) -> State | None:
+        if self._state is None and self._sample_t_ms is not None:
+            try:
+                self._state = state_from_log(self._values, (self._sample_t_ms - self._t0) / 1000.0)
+            except KeyError:
+                return None
+        return self._state
+
+    def values(self) -> dict[str, float]:
+        """Newest telemetry values by firmware name (firmware units)."""
+        return dict(self._values)
+
+    def health(self) -> LinkHealth:
+        t = self.now()
+        age = float("inf") if self._rx_ms is None else (self.vehicle.t_ms - self._rx_ms) / 1000.0
+        if self._sample_t_ms is not None:
+            age = (self.vehicle.t_ms - self._sample_t_ms) / 1000.0
+        return LinkHealth(
+            telemetry_age_s=age,
+            latency_ms=float(2 * self.telemetry_latency_ms),
+            rx_rate_hz=self._rx_count / t if t > 0 else float("nan"),
+            tx_rate_hz=self._sender.packets_sent / t if t > 0 else float("nan"),
+            extra={"firmware_ms": float(self.vehicle.t_ms)})
+
+    # --- commands ------------------------------------------------------------------------------
+    def _check(self) -> None:
+        if self._closed:
+            raise LinkError(f"{self.uri}: link is closed")
+
+    def send_attitude(self, cmd: AttitudeCommand) -> None:
+        self._check()
+        self._sender.send_attitude(cmd)
+
+    def send_full_state(self, sp: FullStateSetpoint) -> None:
+        self._check()
+        self._sender.send_full_state(sp)
+
+    def send_position(self, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> None:
+        self._check()
+        self._sender.send_position(x_m, y_m, z_m, yaw_rad)
+
+    def send_stop(self) -> None:
+        self._check()
+        self._sender.send_stop()
+
+    def notify_setpoint_stop(self) -> None:
+        self._check()
+        self._sender.notify_setpoint_stop()
+
+    def takeoff(self, height_m: float, duration_s: float) -> None:
+        self._check()
+        self._sender.takeoff(height_m, duration_s)
+
+    def land(self, height_m: float, duration_s: float) -> None:
+        self._check()
+        self._sender.land(height_m, duration_s)
+
+    def go_to(self, x_m: float, y_m: float, z_m: float, yaw_rad: float, duration_s: float) -> None:
+        self._check()
+        self._sender.go_to(x_m, y_m, z_m, yaw_rad, duration_s)
+
+    def hl_stop(self) -> None:
+        self._check()
+        self._sender.hl_stop()
+
+    def arm(self, armed: bool = True) -> None:
+        self._check()
+        self._sender.arm(armed)
+
+    def emergency_stop(self) -> None:
+        self._check()
+        self._sender.emergency_stop()
+
+    def kick_emergency_watchdog(self) -> None:
+        self._check()
+        self._sender.kick_emergency_watchdog()
+
+    def supervisor_info(self) -> int:
+        """The supervisor bitfield, queried now over port 9 (cflib ``read_bitfield``)."""
+        self._check()
+        return int(self._cf.supervisor.read_bitfield())
+
+    @property
+    def cf(self) -> _Loopback:
+        """The cflib-facing loopback (``commander``, ``high_level_commander``, ``supervisor``)."""
+        return self._cf
+
+    # --- parameters ----------------------------------------------------------------------------
+    def get_param(self, name: str) -> float:
+        self._check()
+        try:
+            return float(self.vehicle.params.get(name))
+        except ParamError as exc:
+            raise LinkError(f"{self.uri}: {exc}") from None
+
+    def set_param(self, name: str, value: float) -> None:
+        """Write ``group.name``, converted to its C type as the firmware would."""
+        self._check()
+        try:
+            self.vehicle.params.set(name, value)
+        except ParamError as exc:
+            raise LinkError(f"{self.uri}: {exc}") from None
+
+    def close(self) -> None:
+        """Send a stop setpoint and close. Safe to call twice."""
+        if self._closed:
+            return
+        try:
+            self._sender.send_stop()
+        finally:
+            self._closed = True
+
+    def __enter__(self) -> SitlLink:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+def _query(uri: str) -> dict[str, str]:
+    from urllib.parse import parse_qsl, urlsplit
+
+    return dict(parse_qsl(urlsplit(uri).query, keep_blank_values=True))
