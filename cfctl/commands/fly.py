@@ -56,6 +56,17 @@ def _sitl_uri(uri: str, mission: Mission) -> str:
     return base + ("?" + urlencode(opts) if opts else "")
 
 
+def _split_onboard(uri: str) -> tuple[str, str]:
+    """Take ``onboard=python|c`` (the SITL's onboard FTSMC: Python reference or the exported C
+    app compiled for the host) out of a ``sitl://`` URI; returns (URI, implementation)."""
+    base, _, query = uri.partition("?")
+    opts = dict(parse_qsl(query))
+    impl = opts.pop("onboard", "python")
+    if impl not in ("python", "c"):
+        raise InputError("--uri", uri, "onboard= must be python or c")
+    return base + ("?" + urlencode(opts) if opts else ""), impl
+
+
 def _log_path(arg: str | None, mission: Mission) -> Path:
     if arg:
         return Path(arg)
@@ -78,15 +89,16 @@ def run(args: argparse.Namespace) -> int:
     mode = Mode(args.mode)
     uri = args.uri or default_uri()
     err = Console(stderr=True)
+    onboard = "python"
     if uri.startswith("sitl://"):
-        uri = _sitl_uri(uri, mission)
+        uri, onboard = _split_onboard(_sitl_uri(uri, mission))
     elif mission.spec.simulation.disturbance != "none" or mission.spec.simulation.initial_state:
         err.print("[yellow]note:[/] the mission's simulation settings are ignored on real hardware")
     controller = make_host_controller(args.controller, params) if mode is Mode.HOST else None
     options = FlightOptions(mode=mode, controller=args.controller, rate_hz=args.rate,
                             link_loss_timeout_s=args.link_timeout)
     log_path = _log_path(args.log, mission)
-    link = open_link(uri, **_link_options(uri, mode, args.controller, params))
+    link = open_link(uri, **_link_options(uri, mode, args.controller, params, onboard))
     try:
         runner = FlightRunner(link, mission, log_path, options, controller,
                               meta={"params": {"path": str(params_path), "values": params_summary(params)}})
@@ -104,12 +116,12 @@ def run(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
-def _link_options(uri: str, mode: Mode, controller: str, params) -> dict:
+def _link_options(uri: str, mode: Mode, controller: str, params, onboard: str = "python") -> dict:
     """Backend options: the SITL installs the onboard FTSMC the firmware app would provide."""
     if uri.startswith("sitl://") and mode is Mode.ONBOARD and controller == "ftsmc":
         from cfctl.controllers import make_onboard_controller
 
-        return {"onboard_controller": make_onboard_controller(params)}
+        return {"onboard_controller": make_onboard_controller(params, onboard)}
     return {}
 
 

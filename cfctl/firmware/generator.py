@@ -81,7 +81,7 @@ PARAMS: tuple[ParamSpec, ...] = _param_table()
 """Parameter group ``ctrlFtsmc``, in :data:`cfctl.params.FIRMWARE_NAMES` order."""
 
 LOG_VARS: tuple[tuple[str, str, str, str], ...] = (
-    ("mode", "LOG_UINT8", "spMode", "setpoint handling: 0 cascade, 1 level-out, 2 attitude, 3 stop"),
+    ("mode", "LOG_UINT8", "spMode", "setpoint handling: 0 position (cascade), 1 fallback hold, 2 stop"),
     ("fallback", "LOG_UINT8", "fallback", "1: not flying the full cascade (mode != 0 or numeric fallback)"),
     ("thrust", "LOG_FLOAT", "logThrust", "u1 [N]"),
     ("tx", "LOG_FLOAT", "logTorque[0]", "M_x [N m]"),

@@ -9,15 +9,16 @@
  * 1 kHz stabilizer tick) and outputs a total thrust [N] and body torques [N m]
  * (controlModeForceTorque).
  *
- * Setpoint handling (log variable ctrlFtsmcLog.mode):
- *   0  x, y, z absolute (position / full-state / high-level commander): the full cascade;
- *   1  z absolute, x or y not (e.g. the supervisor's level-out after a setpoint timeout): the
- *      horizontal reference is replaced by the measured position with zero velocity and
- *      acceleration (hold altitude, damp horizontal motion, tilt bounded by maxTilt);
- *   2  no absolute z and thrust > 0 (attitude / velocity setpoints, not supported): level
- *      attitude (or the setpoint's absolute roll/pitch) with the setpoint's thrust mapped
- *      linearly onto 0..maxThrust;
- *   3  stop setpoint (no absolute z, thrust 0): motors off and controller reset.
+ * Setpoint handling (log variable ctrlFtsmcLog.mode), as the SITL's Python onboard controller:
+ *   0  x, y, z absolute (full-state, position or high-level commander setpoints): the cascade
+ *      tracks position, velocity and acceleration feed-forward;
+ *   1  anything else that is not a stop (attitude, rate or velocity setpoints, which this
+ *      controller does not implement; the supervisor's level-out after a setpoint timeout):
+ *      safe fallback, hold the position latched at the first such tick with zero velocity;
+ *   2  stop (thrust 0 and every axis disabled: stop packet, null setpoint): motors off and the
+ *      controller is reset, so observers and command filter start afresh at the next take-off.
+ * Yaw: the setpoint's quaternion (full state) or absolute yaw; a yaw rate (velocity mode) is
+ * integrated from the yaw at the switch; otherwise the last yaw target is held.
  * ctrlFtsmcLog.fallback is 1 whenever mode != 0 or a loop used its numeric fallback.
  */
 #include <math.h>
@@ -47,10 +48,13 @@ static float ratePosHz = FTSMC_DEFAULT_RATE_POS_HZ;
 static float rateAttHz = FTSMC_DEFAULT_RATE_ATT_HZ;
 
 static ftsmcCascade_t cascade;
-static float yawHold;      /* yaw target while the setpoint gives none [rad] */
-static uint8_t yawHoldSet;
-static uint8_t spMode;     /* see the file comment */
-static uint8_t fallback;   /* 1: not flying the full cascade */
+static float yawTarget;    /* yaw target while the setpoint gives none [rad] */
+static uint8_t yawTargetSet;
+static float holdPos[3];   /* position held by the fallback [m] */
+static uint8_t holdSet;
+static uint8_t running;    /* a non-stop setpoint has been flown since the last reset */
+static uint8_t spMode = 2u; /* see the file comment */
+static uint8_t fallback = 1u; /* 1: not flying the full cascade */
 static float logThrust;    /* last output [N] */
 static float logTorque[3]; /* last output [N m] */
 
@@ -67,13 +71,15 @@ static uint32_t loopRate(float rateHz, uint32_t defaultRate)
 static void resetController(void)
 {
   ftsmcCascadeReset(&cascade);
-  yawHoldSet = 0u;
+  yawTargetSet = 0u;
+  holdSet = 0u;
+  running = 0u;
 }
 
 void controllerOutOfTreeInit(void)
 {
   resetController();
-  spMode = 3u;
+  spMode = 2u;
   fallback = 1u;
 }
 
@@ -100,48 +106,29 @@ static void setOutput(control_t *control, float thrustN, const float torque[3])
   logTorque[2] = torque[2];
 }
 
+static bool isStop(const setpoint_t *sp)
+{
+  const setpoint_mode_t *m = &sp->mode;
+  return sp->thrust == 0.0f && m->x == modeDisable && m->y == modeDisable && m->z == modeDisable
+         && m->roll == modeDisable && m->pitch == modeDisable && m->yaw == modeDisable
+         && m->quat == modeDisable;
+}
+
 void controllerOutOfTree(control_t *control, const setpoint_t *setpoint, const sensorData_t *sensors,
                          const state_t *state, const stabilizerStep_t stabilizerStep)
 {
-  const bool zAbs = setpoint->mode.z == modeAbs;
-  const bool xyAbs = setpoint->mode.x == modeAbs && setpoint->mode.y == modeAbs;
-
-  if (!zAbs && !(setpoint->thrust > 0.0f)) {
-    /* stop / idle setpoint: motors off, start afresh with the next setpoint */
+  if (isStop(setpoint)) {
+    /* motors off; start afresh at the next take-off */
     const float zero[3] = {0.0f, 0.0f, 0.0f};
-    resetController();
-    spMode = 3u;
+    if (running) {
+      resetController();
+    }
+    spMode = 2u;
     fallback = 1u;
     setOutput(control, 0.0f, zero);
     return;
   }
-
-  /* measurement: SI, right-handed (the estimate's pitch is stored inverted) */
-  ftsmcMeasurement_t meas = {
-    {state->position.x, state->position.y, state->position.z},
-    {state->velocity.x, state->velocity.y, state->velocity.z},
-    {state->attitude.roll * DEG2RAD, -state->attitude.pitch * DEG2RAD, state->attitude.yaw * DEG2RAD},
-    {sensors->gyro.x * DEG2RAD, sensors->gyro.y * DEG2RAD, sensors->gyro.z * DEG2RAD},
-  };
-  if (!yawHoldSet) {
-    yawHold = meas.euler[2];
-    yawHoldSet = 1u;
-  }
-
-  /* reference: yaw from the setpoint's quaternion (full state), its absolute yaw, or held */
-  float yaw = yawHold;
-  if (setpoint->mode.quat == modeAbs) {
-    yaw = quatYaw(&setpoint->attitudeQuaternion);
-  } else if (setpoint->mode.yaw == modeAbs) {
-    yaw = setpoint->attitude.yaw * DEG2RAD;
-  }
-  yawHold = yaw;
-  ftsmcReference_t ref = {
-    {setpoint->position.x, setpoint->position.y, setpoint->position.z},
-    {setpoint->velocity.x, setpoint->velocity.y, setpoint->velocity.z},
-    {setpoint->acceleration.x, setpoint->acceleration.y, setpoint->acceleration.z},
-    yaw, setpoint->attitudeRate.yaw * DEG2RAD, 0.0f,
-  };
+  running = 1u;
 
   /* FTSMC_POS_RATE = POSITION_RATE and FTSMC_ATT_RATE = ATTITUDE_RATE unless the params say otherwise */
   const uint32_t posRate = loopRate(ratePosHz, FTSMC_POS_RATE);
@@ -150,49 +137,67 @@ void controllerOutOfTree(control_t *control, const setpoint_t *setpoint, const s
   const bool runAtt = RATE_DO_EXECUTE(attRate, stabilizerStep);
   const float posDt = 1.0f / (float)posRate;
   const float attDt = 1.0f / (float)attRate;
+
+  /* measurement: SI, right-handed (the estimate's pitch is stored inverted) */
+  const ftsmcMeasurement_t meas = {
+    {state->position.x, state->position.y, state->position.z},
+    {state->velocity.x, state->velocity.y, state->velocity.z},
+    {state->attitude.roll * DEG2RAD, -state->attitude.pitch * DEG2RAD, state->attitude.yaw * DEG2RAD},
+    {sensors->gyro.x * DEG2RAD, sensors->gyro.y * DEG2RAD, sensors->gyro.z * DEG2RAD},
+  };
+
+  /* yaw reference */
+  float yaw;
+  float yawRate = 0.0f;
+  if (setpoint->mode.quat == modeAbs) {
+    yaw = quatYaw(&setpoint->attitudeQuaternion);
+    yawRate = setpoint->attitudeRate.yaw * DEG2RAD;
+    yawTargetSet = 0u;
+  } else if (setpoint->mode.yaw == modeAbs) {
+    yaw = setpoint->attitude.yaw * DEG2RAD;
+    yawTargetSet = 0u;
+  } else {
+    if (setpoint->mode.yaw == modeVelocity) {
+      yawRate = setpoint->attitudeRate.yaw * DEG2RAD;
+    }
+    if (!yawTargetSet) {
+      yawTarget = meas.euler[2];
+      yawTargetSet = 1u;
+    }
+    yawTarget = ftsmcWrapPi(yawTarget + yawRate / (float)RATE_MAIN_LOOP);
+    yaw = yawTarget;
+  }
+
+  ftsmcReference_t ref = {
+    {setpoint->position.x, setpoint->position.y, setpoint->position.z},
+    {setpoint->velocity.x, setpoint->velocity.y, setpoint->velocity.z},
+    {setpoint->acceleration.x, setpoint->acceleration.y, setpoint->acceleration.z},
+    yaw, yawRate, 0.0f,
+  };
+  const bool absolute = setpoint->mode.x == modeAbs && setpoint->mode.y == modeAbs && setpoint->mode.z == modeAbs;
+  if (absolute) {
+    holdSet = 0u;
+    spMode = 0u;
+  } else {
+    /* not implemented here: hold the position of the first such tick */
+    if (!holdSet) {
+      holdPos[0] = meas.p[0];
+      holdPos[1] = meas.p[1];
+      holdPos[2] = meas.p[2];
+      holdSet = 1u;
+    }
+    for (int i = 0; i < 3; i++) {
+      ref.p[i] = holdPos[i];
+      ref.v[i] = 0.0f;
+      ref.a[i] = 0.0f;
+    }
+    ref.yawRate = 0.0f;
+    spMode = 1u;
+  }
+
   float thrust;
   float torque[3];
-
-  if (zAbs) {
-    const uint8_t mode = xyAbs ? 0u : 1u;
-    if (mode != spMode) {
-      resetController();
-      yawHold = yaw;
-      yawHoldSet = 1u;
-    }
-    spMode = mode;
-    if (!xyAbs) {
-      ref.p[0] = meas.p[0];
-      ref.p[1] = meas.p[1];
-      ref.v[0] = 0.0f;
-      ref.v[1] = 0.0f;
-      ref.a[0] = 0.0f;
-      ref.a[1] = 0.0f;
-    }
-    ftsmcCascadeStep(&gains, &cascade, &ref, &meas, runPos, runAtt, posDt, attDt, &thrust, torque);
-  } else {
-    /* attitude-style setpoint: level (or its absolute roll/pitch), its thrust, yaw held */
-    if (spMode != 2u) {
-      resetController();
-      yawHold = yaw;
-      yawHoldSet = 1u;
-    }
-    spMode = 2u;
-    if (runAtt || !cascade.haveAtt || cascade.attOut.fallback) {
-      const ftsmcAttitudeReference_t aref = {
-        setpoint->mode.roll == modeAbs ? setpoint->attitude.roll * DEG2RAD : 0.0f,
-        setpoint->mode.pitch == modeAbs ? -setpoint->attitude.pitch * DEG2RAD : 0.0f,
-        yaw, 0.0f, 0.0f,
-      };
-      ftsmcAttitudeStep(&gains, &cascade.att, &aref, &meas, attDt, &cascade.attOut);
-      cascade.haveAtt = 1u;
-    }
-    float t = setpoint->thrust / 65535.0f * gains.limits.maxThrustN;
-    thrust = t < gains.limits.maxThrustN ? t : gains.limits.maxThrustN;
-    torque[0] = cascade.attOut.torque[0];
-    torque[1] = cascade.attOut.torque[1];
-    torque[2] = cascade.attOut.torque[2];
-  }
+  ftsmcCascadeStep(&gains, &cascade, &ref, &meas, runPos, runAtt, posDt, attDt, &thrust, torque);
   fallback = (spMode != 0u || cascade.posOut.fallback || cascade.attOut.fallback) ? 1u : 0u;
   setOutput(control, thrust, torque);
 }
