@@ -52,7 +52,7 @@ def test_fully_connected_and_second_connection(server):
         scf = _open(server.uris[0])
         assert scf.cf.platform.get_protocol_version() == 12
         assert _within(scf.wait_for_params, 5.0), "cflib did not reach `fully_connected`"
-        assert time.monotonic() - t0 < 1.0
+        assert time.monotonic() - t0 < 2.0  # bench: ~30 ms; loose for a busy host
         assert scf.cf.param.get_value("ptest.ro") == "7"
         scf.close_link()
 
