@@ -305,3 +305,19 @@ def test_malformed_packets_never_raise(vcf):
             vcf.services.tick()
         vcf.router.drain()
     assert only(request(vcf, 13, 1, b"\x00"))[1] == 12
+
+
+def test_link_silence_resets_log_blocks(vcf):
+    """Like radiolink.c: 1 s without any packet → link "not connected", log subsystem reset."""
+    assert only(request(vcf, 5, 1, bytes([6, 1, 7, 0, 0]))) == bytes([6, 1, 0])
+    request(vcf, 5, 1, bytes([3, 1, 1]))
+    vcf.t_ms = 1000
+    vcf.services.tick()
+    assert vcf.services.log.blocks and vcf.services.connected
+    assert vcf.log.get("radio.isConnected") == 1
+    vcf.router.drain()
+    vcf.t_ms = 1001
+    vcf.services.tick()
+    assert vcf.services.log.blocks == {} and not vcf.services.connected
+    assert vcf.log.get("radio.isConnected") == 0
+    assert vcf.router.drain() == []
