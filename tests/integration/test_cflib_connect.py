@@ -164,3 +164,42 @@ def test_toc_cache_follows_toc_contents(tmp_path):
                 has = link.cf.log.toc.get_element_by_complete_name("grp0.var0") is not None
                 assert has == bool(extra)
     assert len(list(tmp_path.glob("*.json"))) == 3  # two log TOCs + one param TOC
+
+
+def _answer(call, *args, timeout_s: float = 2.0):
+    """Run a cflib call that reports through a callback; return the callback's last argument."""
+    got: list = []
+    done = threading.Event()
+
+    def cb(*result):
+        got.append(result[-1])
+        done.set()
+
+    call(*args, cb)
+    assert done.wait(timeout_s), f"no answer to {call.__name__}"
+    return got[-1]
+
+
+def test_param_misc_through_cflib(server):
+    scf = _open(server.uris[0])
+    try:
+        assert _within(scf.wait_for_params, 5.0)
+        param = scf.cf.param
+        assert _answer(param.get_default_value, "ptest.pers") == 1
+        assert _answer(param.get_default_value, "ptest.ro") is None  # read-only: ENOENT
+        state = _answer(param.persistent_get_state, "ptest.pers")
+        assert (state.is_stored, state.default_value, state.stored_value) == (False, 1, None)
+        param.set_value("ptest.pers", 42)
+        time.sleep(0.1)
+        assert _answer(param.persistent_store, "ptest.pers") is True
+        state = _answer(param.persistent_get_state, "ptest.pers")
+        assert (state.is_stored, state.default_value, state.stored_value) == (True, 1, 42)
+        assert _answer(param.persistent_clear, "ptest.pers") is True
+        assert _answer(param.persistent_get_state, "ptest.pers").is_stored is False
+        updated = threading.Event()
+        param.add_update_callback(group="ptest", name="u8", cb=_setter(updated))
+        server.vehicles[0].param_values["ptest.u8"] = 99
+        server.endpoints[0].services.param.notify_updated("ptest.u8")  # queued; the server thread sends it
+        assert updated.wait(2.0) and param.get_value("ptest.u8") == "99"
+    finally:
+        scf.close_link()
