@@ -5,28 +5,12 @@ from __future__ import annotations
 import math
 
 import pytest
+from sitl_flying import DT, fly_position, paper_steps
 
 from cfctl.link.base import SUP_CAN_FLY, SUP_FLYING, SUP_LOCKED, AttitudeCommand
 from sitl.firmware import supervisor as sv
 from sitl.link import SitlLink
 from sitl.model import ThrustMode
-
-DT = 0.01
-
-
-def fly_position(link: SitlLink, t_end: float, ref, t_start: float | None = None) -> None:
-    """Stream position setpoints at 100 Hz from ``link.now()`` to ``t_end``."""
-    t = link.now() if t_start is None else t_start
-    while t < t_end - 1e-9:
-        x, y, z = ref(t)
-        link.send_position(x, y, z, 0.0)
-        t = round(t + DT, 6)
-        link.sleep_until(t)
-
-
-def paper_steps(t: float) -> tuple[float, float, float]:
-    """The paper's Sec. 5.3 step trajectory at 0.25 m height."""
-    return (1.0 if 5.0 <= t < 15.0 else 0.0, -1.0 if 10.0 <= t < 20.0 else 0.0, 0.25)
 
 
 @pytest.fixture(scope="module")

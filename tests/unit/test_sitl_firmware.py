@@ -186,4 +186,5 @@ def test_log_types_follow_the_firmware():
         assert v.log.var(name).ctype == t, name
     assert v.log.get("acc.z") == pytest.approx(1.0)  # resting on the floor: +1 g
     assert 3.9 < v.log.get("pm.vbat") < 4.25
-    assert v.log.get("pm.vbatMV") == int(struct.unpack("<f", struct.pack("<f", v.log.get("pm.vbat")))[0] * 1000)
+    vbat32 = struct.unpack("<f", struct.pack("<f", v.log.get("pm.vbat")))[0]
+    assert v.log.get("pm.vbatMV") == int(vbat32 * 1000)
