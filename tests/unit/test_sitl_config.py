@@ -1,0 +1,56 @@
+"""`SitlConfig` from sitl:// URIs; determinism, disturbances, latency."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from cfctl.errors import InputError
+from sitl.config import SitlConfig
+from sitl.model import ThrustMode
+from sitl.vehicle import VirtualCrazyflie
+
+
+def test_uri_options_parse():
+    c = SitlConfig.from_uri("sitl://?seed=1&disturbance=paper&mass=0.03&noise=1&latency_ms=5&thrust_map=ideal")
+    assert (c.seed, c.disturbance, c.noise, c.latency_ms) == (1, "paper", 1.0, 5)
+    assert c.model.mass_kg == 0.03 and c.model.thrust_mode is ThrustMode.IDEAL
+    assert SitlConfig.from_uri("sitl://") == SitlConfig()
+
+
+@pytest.mark.parametrize("uri, field", [
+    ("sitl://?foo=1", "foo"), ("sitl://?mass=abc", "mass"), ("sitl://?mass=-1", "mass"),
+    ("sitl://?thrust_map=magic", "thrust_map"), ("sitl://?disturbance=wind", "disturbance"),
+    ("sitl://?dist_channels=x,q&disturbance=sin", "disturbance"), ("sitl://?seed=1&seed=2", "seed"),
+])
+def test_bad_options_name_the_field(uri, field):
+    with pytest.raises(InputError) as exc:
+        SitlConfig.from_uri(uri)
+    assert exc.value.field == field
+
+
+def test_paper_disturbance_is_half_sin_2t_on_every_channel():
+    v = VirtualCrazyflie(SitlConfig.from_uri("sitl://?disturbance=paper&z0=1"))
+    v.step(750)
+    expect = 0.5 * math.sin(2.0 * 0.7495)  # sampled at mid-step
+    assert v.d == pytest.approx((expect,) * 6, abs=1e-12)
+
+
+def test_same_seed_same_flight_other_seed_other_flight():
+    def run(seed):
+        v = VirtualCrazyflie(SitlConfig.from_uri(f"sitl://?seed={seed}&noise=1&disturbance=gust&z0=1"))
+        v.step(500)
+        return v.true_state(), v.log.get("stateEstimate.x")
+    assert run(3) == run(3)
+    assert run(3) != run(4)
+
+
+def test_latency_delays_the_estimate():
+    v = VirtualCrazyflie(SitlConfig.from_uri("sitl://?latency_ms=20&z0=3"))
+    v.step(200)
+    z_now = v.true_state().z
+    z_est = v.log.get("stateEstimate.z")
+    v2 = VirtualCrazyflie(SitlConfig.from_uri("sitl://?z0=3"))
+    v2.step(180)  # what the firmware without latency saw 20 ms earlier
+    assert z_est == v2.log.get("stateEstimate.z") and z_est > z_now

@@ -1,0 +1,89 @@
+"""Supervisor state machine and port-9 queries (FW supervisor.c, protocol doc §14–§15.4)."""
+
+from __future__ import annotations
+
+import pytest
+
+from cfctl.link.base import SUP_ARMED, SUP_AUTO_ARMED, SUP_CAN_FLY, SUP_CRASHED, SUP_LOCKED, SUP_TUMBLED
+from sitl.firmware import supervisor as sv
+from sitl.link import SitlLink
+
+
+def _sup():
+    sent = []
+    s = sv.Supervisor(lambda port, ch, data: sent.append((port, ch, bytes(data))),
+                      lambda: (False, False, False))
+    return s, sent
+
+
+def _run(s: sv.Supervisor, t0: int, t1: int, acc=(0.0, 0.0, 1.0), age=lambda t: 0, motors=True):
+    for t in range(t0, t1, 40):
+        s.update(t, acc, age(t), t if motors else None)
+
+
+def test_boot_auto_arms_and_becomes_ready():
+    s, _ = _sup()
+    _run(s, 40, 240, motors=False)
+    assert s.state == sv.READY_TO_FLY and s.armed and s.can_fly
+    assert s.info() == SUP_ARMED | SUP_AUTO_ARMED | SUP_CAN_FLY
+
+
+def test_tumble_on_the_ground_blocks_and_in_flight_crashes():
+    s, sent = _sup()
+    _run(s, 40, 240, motors=False)
+    _run(s, 240, 1000)  # motors on → Flying
+    assert s.state == sv.FLYING
+    _run(s, 1000, 1400, acc=(0.0, 0.0, 0.3))  # tilted 0.4 s: not yet
+    assert s.state == sv.FLYING
+    _run(s, 1400, 2200, acc=(0.0, 0.0, 0.3))  # > 1 s below 0.5 g → tumbled → Crashed
+    assert s.state == sv.CRASHED and s.info() & SUP_CRASHED and s.info() & SUP_TUMBLED
+    assert not s.motors_allowed
+    s.handle(1, bytes((0x02,)), 2200)  # still tumbled: recovery refused
+    assert sent[-1] == (9, 1, bytes((0x82, 0, 0)))
+    _run(s, 2200, 2400)  # upright again (timer reset)
+    s.handle(1, bytes((0x02,)), 2400)
+    assert sent[-1] == (9, 1, bytes((0x82, 1, 1)))
+    _run(s, 2400, 2700, motors=False)
+    assert s.state == sv.READY_TO_FLY and s.armed
+
+
+def test_upside_down_needs_only_100_ms_and_free_fall_is_accepted():
+    s, _ = _sup()
+    _run(s, 40, 240, motors=False)
+    _run(s, 240, 1000, acc=(0.0, 0.0, 0.0))  # free fall for 0.76 s: fine
+    assert not s.tumbled
+    _run(s, 1000, 1200, acc=(0.0, 0.0, -0.5))
+    assert s.tumbled
+
+
+def test_emergency_stop_watchdog_and_latch():
+    s, _ = _sup()
+    _run(s, 40, 240, motors=False)
+    s.handle(1, bytes((0x04,)), 240)  # first kick arms the e-stop watchdog
+    _run(s, 240, 1200, motors=False)
+    assert s.state == sv.READY_TO_FLY
+    _run(s, 1200, 1400, motors=False)  # > 1000 ms without a kick
+    assert s.state == sv.LOCKED and s.info() & SUP_LOCKED
+
+
+def test_landed_times_out_into_reset_and_re_arms():
+    s, _ = _sup()
+    _run(s, 40, 240, motors=False)
+    _run(s, 240, 2000)
+    assert s.state == sv.FLYING
+    _run(s, 2000, 4100, motors=False)  # 2 s hysteresis → Landed
+    assert s.state == sv.LANDED
+    _run(s, 4100, 7200, motors=False)  # 3 s → Reset → auto re-arm
+    names = [sv.STATE_NAMES[b] for _, _, b in s.transitions[-6:]]
+    assert names[:2] == ["Landed", "Reset"] and s.state == sv.READY_TO_FLY and s.armed
+
+
+@pytest.mark.parametrize("cmd, bit", [(0x02, 1), (0x03, 2), (0x04, 3), (0x07, 6)])
+def test_info_queries_over_cflib(cmd, bit):
+    link = SitlLink("sitl://")
+    link.sleep_until(0.3)
+    info = link.supervisor_info()  # cflib read_bitfield → 9:0 0x0C → 8C + u16
+    assert info == link.vehicle.log.get("supervisor.info")
+    router = link.vehicle.router
+    router.receive(0x9C, bytes((cmd,)))  # single-bit query (cflib itself only asks 0x0C)
+    assert router.drain() == [(0x9C, bytes((cmd | 0x80, (info >> bit) & 1)))]
