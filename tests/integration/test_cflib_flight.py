@@ -142,6 +142,7 @@ segments:
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["host", "onboard"])
 def test_cfctl_fly_over_udp(tmp_path, mode):
     """The whole ground station (runner, controllers, CflibLink) over cflib's UDP driver."""
