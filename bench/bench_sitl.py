@@ -1,0 +1,132 @@
+"""SITL real-time factor: the 25 s step mission with full firmware emulation at 1 kHz, one core.
+
+The mission is the paper's Sec. 5.3 steps (x 0→1 at 5 s, y 0→−1 at 10 s, back at 15/20 s, 0.25 m
+height) flown by the stock PID from position setpoints streamed at 100 Hz. Measured (best of
+``--repeat`` runs, wall clock, one process):
+
+* ``link``      — the whole thing through `sitl.link.SitlLink` (cflib packers, CRTP decoding,
+  registry telemetry sampling at the TELEMETRY_BLOCKS periods);
+* ``vehicle``   — `VirtualCrazyflie.step` with the same pre-encoded position packets fed to the
+  router (physics + motors + battery + firmware, no link);
+* ``physics``   — `RigidBody.step` alone (the hot RK4 of eqs 2–5), hover thrust;
+* ``baseline``  — a straightforward scalar RK4 of the same rigid body (`rk4_reference`:
+  derivative function returning tuples, generic stage arithmetic) for comparison.
+
+Derived: firmware = vehicle − physics, link = link − vehicle (per simulated ms). Prints one JSON
+line on stdout and a table on stderr. Run: ``python bench/bench_sitl.py [--repeat 3]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import struct
+import sys
+import time
+
+from sitl.dynamics import RigidBody, rk4_reference
+from sitl.link import SitlLink
+from sitl.model import ModelParams
+from sitl.vehicle import VirtualCrazyflie
+
+DURATION_S = 25.0
+DT_CMD = 0.01
+
+
+def steps(t: float) -> tuple[float, float, float]:
+    return (1.0 if 5.0 <= t < 15.0 else 0.0, -1.0 if 10.0 <= t < 20.0 else 0.0, 0.25)
+
+
+def run_link() -> tuple[float, dict]:
+    link = SitlLink("sitl://")
+    n = int(round(DURATION_S / DT_CMD))
+    t0 = time.perf_counter()
+    for k in range(n):
+        x, y, z = steps(k * DT_CMD)
+        link.send_position(x, y, z, 0.0)
+        link.sleep_until((k + 1) * DT_CMD)
+    el = time.perf_counter() - t0
+    s = link.state()
+    return el, {"final_x_m": s.x_m, "final_y_m": s.y_m, "final_z_m": s.z_m}
+
+
+def run_vehicle() -> float:
+    v = VirtualCrazyflie()
+    n = int(round(DURATION_S / DT_CMD))
+    packets = [bytes((7,)) + struct.pack("<ffff", *steps(k * DT_CMD), 0.0) for k in range(n)]
+    receive, step = v.router.receive, v.step
+    t0 = time.perf_counter()
+    for pk in packets:
+        receive(0x7C, pk)
+        step(10)
+    el = time.perf_counter() - t0
+    v.router.drain()
+    return el
+
+
+def run_physics() -> float:
+    p = ModelParams()
+    b = RigidBody(p, z=1.0)
+    n = int(DURATION_S * 1000)
+    step, u1 = b.step, p.weight_n
+    t0 = time.perf_counter()
+    for _ in range(n):
+        step(0.001, u1, 1e-7, -1e-7, 1e-8)
+    return time.perf_counter() - t0
+
+
+def run_baseline() -> float:
+    p = ModelParams()
+    s = (0.0, 0.0, 1.0) + (0.0,) * 9
+    n = int(DURATION_S * 1000)
+    m, d = (1e-7, -1e-7, 1e-8), (0.0, 0.0, 0.0)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        s = rk4_reference(s, 0.001, p.weight_n, m, d, d, p)
+    return time.perf_counter() - t0
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3, help="runs per measurement (best is kept)")
+    args = ap.parse_args(argv)
+    best: dict[str, float] = {}
+    flight: dict = {}
+    for _ in range(max(1, args.repeat)):
+        el, flight = run_link()
+        for name, t in (("link", el), ("vehicle", run_vehicle()), ("physics", run_physics()),
+                        ("baseline", run_baseline())):
+            best[name] = min(best.get(name, float("inf")), t)
+    ms = DURATION_S * 1000.0
+    us = {k: v / ms * 1e6 for k, v in best.items()}
+    result = {
+        "bench": "sitl", "duration_s": DURATION_S, "rate_hz": 1000, "repeat": args.repeat,
+        "realtime_factor": DURATION_S / best["link"],
+        "realtime_factor_vehicle": DURATION_S / best["vehicle"],
+        "realtime_factor_physics": DURATION_S / best["physics"],
+        "realtime_factor_baseline": DURATION_S / best["baseline"],
+        "us_per_sim_ms": {"total": us["link"], "physics": us["physics"],
+                          "firmware": us["vehicle"] - us["physics"], "link": us["link"] - us["vehicle"],
+                          "baseline_physics": us["baseline"]},
+        "physics_speedup_vs_baseline": best["baseline"] / best["physics"],
+        "python": platform.python_version(), "machine": platform.machine(), **flight,
+    }
+    print(json.dumps(result))
+    rows = [("full flight via SitlLink", us["link"], result["realtime_factor"]),
+            ("vehicle (physics+firmware)", us["vehicle"], result["realtime_factor_vehicle"]),
+            ("  physics (hot RK4)", us["physics"], result["realtime_factor_physics"]),
+            ("  firmware (by difference)", us["vehicle"] - us["physics"], float("nan")),
+            ("  link (by difference)", us["link"] - us["vehicle"], float("nan")),
+            ("baseline scalar RK4", us["baseline"], result["realtime_factor_baseline"])]
+    print(f"{'part':30s} {'µs / sim ms':>12s} {'× real time':>12s}", file=sys.stderr)
+    for name, u, f in rows:
+        print(f"{name:30s} {u:12.2f} {f:12.1f}", file=sys.stderr)
+    print(f"hot RK4 is {result['physics_speedup_vs_baseline']:.1f}× the baseline; final position "
+          f"({flight['final_x_m']:+.3f}, {flight['final_y_m']:+.3f}, {flight['final_z_m']:.3f}) m",
+          file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
