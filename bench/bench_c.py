@@ -398,7 +398,8 @@ def main(argv: list[str] | None = None) -> int:
         rows += [("M4 instructions / full step (emulated, max)", f"{f['instructions_max']}"),
                  ("M4 cycles / full step: lower bound", f"{f['cycles_lower_bound_max']}"),
                  ("M4 cycles / full step: estimate", f"{f['cycles_estimate_max']:.0f}"),
-                 ("  of the budget (16 800 = 5 % of 2 ms)", f"{100 * emu['budget_fraction_worst_tick']:.1f} %"),
+                 ("  of the budget (16 800 = 5 % of 2 ms)",
+                  f"{100 * emu['budget_fraction_worst_tick']:.1f} %"),
                  ("M4 cycles / decimated tick: mean estimate", f"{t['cycles_estimate_mean']:.0f}")]
     else:
         rows += [("M4 emulation", emu.get("reason", "n/a"))]
