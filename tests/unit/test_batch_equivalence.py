@@ -191,3 +191,24 @@ def test_translational_batch_matches_scalar_system_11(monkeypatch):
             st, o = position_step(gains, st, ref, meas, 1e-3)
             x = translational_rk4_step(x, k * 1e-3, 1e-3, o.u_virtual, d, gains.g)
         np.testing.assert_allclose(plant.X[0:6, i], x, rtol=1e-9, atol=1e-11)
+
+
+def test_torque_saturation_matches_scalar_reference():
+    """Flight limits with fast initial body rates: |M| clipped, τ recomputed for the observer."""
+    gains = FtsmcGains()
+    X0 = _initial(N, seed=13)
+    X0[9:12] = np.random.default_rng(4).uniform(-20.0, 20.0, (3, N))
+    p_d = np.array([[0.0], [0.0], [0.5]])
+    plant = IdealBatch(N)
+    plant.X[...] = X0
+    sim = BatchSim(plant, gains, BatchReference.hold(p_d))
+    seen = np.zeros(N, dtype=bool)
+    with np.errstate(all="ignore"):
+        for _ in range(150):
+            sim.step()
+            seen |= sim.cascade.sat_torque
+    assert seen.sum() >= N // 2
+    for i in range(N):
+        x_ref, _ = _scalar_run(gains, X0[:, i], p_d[:, 0],
+                               lambda t: ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), 150)
+        np.testing.assert_allclose(plant.X[:, i], x_ref, rtol=1e-9, atol=1e-11)
