@@ -132,3 +132,39 @@ def plot_histogram(samples: Mapping[str, np.ndarray], bounds: Mapping[str, float
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out
+
+
+def plot_scatter(samples: Mapping[str, np.ndarray], inputs: Mapping[str, np.ndarray],
+                 bounds: Mapping[str, float], out: str | Path, title: str = "") -> Path:
+    """Settling time (rows: ``samples``) against each initial-error measure (columns: ``inputs``)."""
+    plt = _pyplot()
+    keys, cols = list(samples), list(inputs)
+    fig, axes = plt.subplots(len(keys), len(cols), figsize=(4.2 * len(cols), 2.2 * len(keys) + 0.6),
+                             squeeze=False, sharex="col")
+    for i, k in enumerate(keys):
+        v = np.asarray(samples[k], dtype=float)
+        for j, c in enumerate(cols):
+            ax = axes[i, j]
+            x = np.asarray(inputs[c], dtype=float)
+            ok = np.isfinite(v) & np.isfinite(x)
+            ax.plot(x[ok], v[ok], ".", ms=1.5, alpha=0.4, color="C0")
+            b = bounds.get(k)
+            top = float(v[ok].max()) if ok.any() else 0.0
+            if b is not None and np.isfinite(b):
+                if b <= 2.0 * top or top == 0.0:
+                    ax.axhline(b, color="C3", lw=1.0)
+                else:  # far above the data: say it instead of squashing the points
+                    ax.text(0.98, 0.92, f"bound {b:.1f} s (off scale)", transform=ax.transAxes,
+                            ha="right", va="top", fontsize=7, color="C3")
+            if j == 0:
+                ax.set_ylabel(k, fontsize=8)
+            if i == len(keys) - 1:
+                ax.set_xlabel(c)
+            ax.grid(True, alpha=0.3)
+    fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out

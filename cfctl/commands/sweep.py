@@ -198,7 +198,7 @@ def _write_outputs(out: Path, res, summary: dict, console: Console) -> None:
                         ep0=res.ep0, ev0=res.ev0, eatt0=res.eatt0, failed=res.failed,
                         pos_final=res.pos_final, att_final=res.att_final)
     try:
-        from cfctl.plot import plot_histogram
+        from cfctl.plot import plot_histogram, plot_scatter
 
         b = summary["bounds_s"]
         samples, bounds = {}, {}
@@ -210,8 +210,10 @@ def _write_outputs(out: Path, res, summary: dict, console: Console) -> None:
             samples[key] = arr[i]
             bounds[key] = b["position_29"] if loop == "position" else b["attitude_48"]
         c = summary["config"]
-        plot_histogram(samples, bounds, out / "settling_hist.png",
-                       title=f"settling times, {c['n']} initial conditions, model {c['model']}")
+        title = f"settling times, {c['n']} initial conditions, model {c['model']}"
+        plot_histogram(samples, bounds, out / "settling_hist.png", title=title)
+        inputs = {"‖e_p(0)‖ [m]": res.ep0, "‖v(0)‖ [m/s]": res.ev0}
+        plot_scatter(samples, inputs, bounds, out / "settling_vs_initial.png", title=title)
     except InputError as exc:
         console.print(f"[yellow]no histogram:[/] {exc.reason}")
 
