@@ -395,3 +395,33 @@ def test_closed_loop_paper_gains_same_flight(core):
     rms_c = np.sqrt(((b[:, 0:3] - pd) ** 2).mean())
     assert rms_c == pytest.approx(rms_py, rel=0.05)
     assert np.abs(b[-1, 0:3] - pd[-1]).max() < 0.02
+
+
+def test_ctypes_mirror_matches_the_c_layout(tmp_path):
+    """sizeof/offsetof of every struct in ftsmc_core.h equal the ctypes mirror's."""
+    import subprocess
+
+    cc = ccore.host_compiler()
+    if cc is None:
+        pytest.skip("no host C compiler")
+    mirrors = {"ftsmcGains_t": ccore.CGains, "ftsmcObserverState_t": ccore.CObserverState,
+               "ftsmcPositionState_t": CPositionState, "ftsmcAttitudeState_t": CAttitudeState,
+               "ftsmcReference_t": CReference, "ftsmcMeasurement_t": CMeasurement,
+               "ftsmcAttitudeReference_t": CAttitudeReference, "ftsmcPositionOutput_t": CPositionOutput,
+               "ftsmcAttitudeOutput_t": CAttitudeOutput, "ftsmcCascade_t": ccore.CCascade}
+    lines = ['#include <stddef.h>', '#include <stdio.h>', '#include "ftsmc_core.h"', "int main(void) {"]
+    for cname, mirror in mirrors.items():
+        lines.append(f'  printf("{cname} sizeof %zu\\n", sizeof({cname}));')
+        for field, *_ in mirror._fields_:
+            lines.append(f'  printf("{cname} {field} %zu\\n", offsetof({cname}, {field}));')
+    lines += ["  return 0;", "}"]
+    src = tmp_path / "layout.c"
+    src.write_text("\n".join(lines))
+    exe = tmp_path / "layout"
+    subprocess.run([cc, "-std=c11", "-I", str(ccore.TEMPLATE_SRC), "-o", str(exe), str(src)], check=True)
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+    for line in out.splitlines():
+        cname, field, value = line.split()
+        mirror = mirrors[cname]
+        got = ct.sizeof(mirror) if field == "sizeof" else getattr(mirror, field).offset
+        assert got == int(value), line

@@ -235,3 +235,37 @@ def test_instances_do_not_share_state(gains, build_dir):
     b = CFtsmcController(gains, build_dir)
     a.set_param("maxThrust", 0.1)
     assert b.get_param("maxThrust") == pytest.approx(gains.limits.max_thrust_n)
+
+
+def test_firmware_type_mirrors_match_the_stub_headers(tmp_path):
+    """The ctypes setpoint_t/state_t/sensorData_t/control_t of oot_c.py vs the C layout."""
+    import ctypes as ct
+    import subprocess
+
+    from sitl.firmware import oot_c
+
+    mirrors = {"setpoint_t": oot_c.SetpointT, "state_t": oot_c.StateT, "sensorData_t": oot_c.SensorDataT,
+               "control_t": oot_c.ControlT}
+    lines = ["#include <stddef.h>", "#include <stdio.h>", '#include "stabilizer_types.h"', "int main(void) {"]
+    for cname, mirror in mirrors.items():
+        lines.append(f'  printf("{cname} sizeof %zu\\n", sizeof({cname}));')
+        for field, *_ in mirror._fields_:
+            if field != "u":
+                lines.append(f'  printf("{cname} {field} %zu\\n", offsetof({cname}, {field}));')
+    lines += ['  printf("control_t thrust %zu\\n", offsetof(control_t, thrust));',
+              '  printf("control_t torque %zu\\n", offsetof(control_t, torque));', "  return 0;", "}"]
+    src = tmp_path / "types.c"
+    src.write_text("\n".join(lines))
+    exe = tmp_path / "types"
+    subprocess.run([ccore.host_compiler(), "-std=c11", "-I", str(ccore.STUBS), "-o", str(exe), str(src)],
+                   check=True)
+    out = subprocess.run([str(exe)], capture_output=True, text=True, check=True).stdout
+    extra = {("control_t", "thrust"): 8, ("control_t", "torque"): 4}  # legacy thrust aliases torque[1]
+    for line in out.splitlines():
+        cname, field, value = line.split()
+        if (cname, field) in extra:
+            assert int(value) == extra[(cname, field)], line
+            continue
+        mirror = mirrors[cname]
+        got = ct.sizeof(mirror) if field == "sizeof" else getattr(mirror, field).offset
+        assert got == int(value), line
