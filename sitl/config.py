@@ -44,6 +44,9 @@ class SitlConfig:
     """Initial position [m]; z0 > 0 starts in the air (motors off)."""
     yaw0: float = 0.0
     """Initial yaw [rad]."""
+    realtime: float = 0.0
+    """`SitlLink` pacing: firmware time runs at this multiple of wall-clock time (0 = as fast
+    as possible, lock-step)."""
     dt_s: float = 0.001
     """Physics step = firmware tick [s]; the firmware runs at 1 kHz, so keep 0.001."""
 
@@ -160,6 +163,7 @@ OPTIONS: dict[str, tuple[str, str, Callable[[object], object], str]] = {
     "y0": ("top", "y0", float, "initial y [m]"),
     "z0": ("top", "z0", float, "initial z [m] (> 0: start in the air)"),
     "yaw0": ("top", "yaw0", float, "initial yaw [rad]"),
+    "realtime": ("top", "realtime", _bool_or_float, "SitlLink pacing × wall clock (0 = off)"),
     "mass": ("model", "mass_kg", _positive, "mass [kg]"),
     "ixx": ("model", "ixx", _positive, "inertia [kg·m²]"),
     "iyy": ("model", "iyy", _positive, "inertia [kg·m²]"),

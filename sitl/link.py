@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 import struct
+import time
 from collections import deque
 
 from cflib.crazyflie.commander import Commander
@@ -155,6 +156,7 @@ class SitlLink:
         self._rx_count = 0
         self._state: State | None = None
         self._closed = False
+        self._wall0 = time.monotonic()
         self._sample_due()
 
     # --- time ----------------------------------------------------------------------------------
@@ -174,6 +176,10 @@ class SitlLink:
                 v.step(nxt - v.t_ms)
             self._sample_due()
         self._cf.deliver()
+        if self.config.realtime > 0:
+            wait = self._wall0 + (v.t_ms - self._t0) / 1000.0 / self.config.realtime - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
 
     def _sample_due(self) -> None:
         now = self.vehicle.t_ms
@@ -269,9 +275,13 @@ class SitlLink:
         self._sender.kick_emergency_watchdog()
 
     def supervisor_info(self) -> int:
-        """The supervisor bitfield, queried now over port 9 (cflib ``read_bitfield``)."""
+        """The supervisor bitfield now, as a port-9 state query answers it.
+
+        Not through cflib's ``read_bitfield``: that caches answers for 0.1 s of wall-clock
+        time, which is many seconds of lock-step simulated time.
+        """
         self._check()
-        return int(self._cf.supervisor.read_bitfield())
+        return int(self.vehicle.log.get("supervisor.info"))
 
     @property
     def cf(self) -> _Loopback:
