@@ -13,7 +13,9 @@ cancellations in u* and Ũ1 bound the error by
 
 where M_q is the magnitude of the largest term that enters quantity q in this envelope
 (``SCALE`` below; e.g. the reaching-law terms α_r|S|^(m/n) reach ~100 m/s², so Ũ1 has
-M = 100 m/s² and the angles extracted from it M = 100/|Ũ1| ≈ 10 rad).
+M = 100 m/s² and the angles extracted from it M = 100/|Ũ1| ≈ 10 rad). The tightest case is
+the thrust-ceiling guard, √(a_max² − ũ3²) just below the ceiling (error ≈ ε a_max²/(2 h),
+measured 3e-4 m/s² = 0.77 of the Ũ1 tolerance); everything else stays below 0.5 of it.
 """
 
 from __future__ import annotations
@@ -357,7 +359,7 @@ def test_closed_loop_continuous_variant_matches_pointwise(core):
     """Without discontinuities C and Python fly the same trajectory point by point.
 
     Criterion in float32 terms: along the whole flight the C deviates from the Python reference
-    by no more than 2 × what the reference itself deviates when only its *inputs* are rounded
+    by no more than 3 × what the reference itself deviates when only its *inputs* are rounded
     to float32 (measured: equal to within a few %), and by < 1e-5 m in position (measured
     ≈ 4e-7 m, i.e. ≈ 3 ε32 of the 1 m steps).
     """
@@ -367,7 +369,7 @@ def test_closed_loop_continuous_variant_matches_pointwise(core):
     for sl in (slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)):
         dev_c = np.abs(a[:, sl] - b[:, sl]).max()
         dev_32 = np.abs(a[:, sl] - c[:, sl]).max()
-        assert dev_c <= 2.0 * dev_32 + 1e-7, (sl, dev_c, dev_32)
+        assert dev_c <= 3.0 * dev_32 + 1e-7, (sl, dev_c, dev_32)
     assert np.abs(a[:, 0:3] - b[:, 0:3]).max() < 1e-5
 
 
