@@ -12,8 +12,10 @@ height) flown by the stock PID from position setpoints streamed at 100 Hz. Measu
 * ``baseline``  — a straightforward scalar RK4 of the same rigid body (`rk4_reference`:
   derivative function returning tuples, generic stage arithmetic) for comparison.
 
-Derived: firmware = vehicle − physics, link = link − vehicle (per simulated ms). Prints one JSON
-line on stdout and a table on stderr. Run: ``python bench/bench_sitl.py [--repeat 3]``.
+Derived: firmware = vehicle − physics, link = link − vehicle (per simulated ms). Times are this
+process's CPU time (``time.process_time``: one core, insensitive to other load on a shared
+machine); the wall-clock real-time factor of the full flight is reported as well. Prints one
+JSON line on stdout and a table on stderr. Run: ``python bench/bench_sitl.py [--repeat 3]``.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from sitl.model import ModelParams
 from sitl.vehicle import VirtualCrazyflie
 
 DURATION_S = 25.0
+_clock = time.process_time
 DT_CMD = 0.01
 
 
@@ -38,17 +41,19 @@ def steps(t: float) -> tuple[float, float, float]:
     return (1.0 if 5.0 <= t < 15.0 else 0.0, -1.0 if 10.0 <= t < 20.0 else 0.0, 0.25)
 
 
-def run_link() -> tuple[float, dict]:
+def run_link() -> tuple[float, float, dict]:
     link = SitlLink("sitl://")
+    w0 = time.perf_counter()
     n = int(round(DURATION_S / DT_CMD))
-    t0 = time.perf_counter()
+    t0 = _clock()
     for k in range(n):
         x, y, z = steps(k * DT_CMD)
         link.send_position(x, y, z, 0.0)
         link.sleep_until((k + 1) * DT_CMD)
-    el = time.perf_counter() - t0
+    el = _clock() - t0
+    wall = time.perf_counter() - w0
     s = link.state()
-    return el, {"final_x_m": s.x_m, "final_y_m": s.y_m, "final_z_m": s.z_m}
+    return el, wall, {"final_x_m": s.x_m, "final_y_m": s.y_m, "final_z_m": s.z_m}
 
 
 def run_vehicle() -> float:
@@ -56,11 +61,11 @@ def run_vehicle() -> float:
     n = int(round(DURATION_S / DT_CMD))
     packets = [bytes((7,)) + struct.pack("<ffff", *steps(k * DT_CMD), 0.0) for k in range(n)]
     receive, step = v.router.receive, v.step
-    t0 = time.perf_counter()
+    t0 = _clock()
     for pk in packets:
         receive(0x7C, pk)
         step(10)
-    el = time.perf_counter() - t0
+    el = _clock() - t0
     v.router.drain()
     return el
 
@@ -70,21 +75,21 @@ def run_physics() -> float:
     b = RigidBody(p, z=1.0)
     n = int(DURATION_S * 1000)
     step, u1 = b.step, p.weight_n
-    t0 = time.perf_counter()
+    t0 = _clock()
     for _ in range(n):
-        step(0.001, u1, 1e-7, -1e-7, 1e-8)
-    return time.perf_counter() - t0
+        step(0.001, u1, 0.0, 0.0, 0.0)  # hover: stays airborne, every step integrates
+    return _clock() - t0
 
 
 def run_baseline() -> float:
     p = ModelParams()
     s = (0.0, 0.0, 1.0) + (0.0,) * 9
     n = int(DURATION_S * 1000)
-    m, d = (1e-7, -1e-7, 1e-8), (0.0, 0.0, 0.0)
-    t0 = time.perf_counter()
+    m = d = (0.0, 0.0, 0.0)
+    t0 = _clock()
     for _ in range(n):
         s = rk4_reference(s, 0.001, p.weight_n, m, d, d, p)
-    return time.perf_counter() - t0
+    return _clock() - t0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -94,7 +99,8 @@ def main(argv: list[str] | None = None) -> int:
     best: dict[str, float] = {}
     flight: dict = {}
     for _ in range(max(1, args.repeat)):
-        el, flight = run_link()
+        el, wall, flight = run_link()
+        best["wall"] = min(best.get("wall", float("inf")), wall)
         for name, t in (("link", el), ("vehicle", run_vehicle()), ("physics", run_physics()),
                         ("baseline", run_baseline())):
             best[name] = min(best.get(name, float("inf")), t)
@@ -102,7 +108,9 @@ def main(argv: list[str] | None = None) -> int:
     us = {k: v / ms * 1e6 for k, v in best.items()}
     result = {
         "bench": "sitl", "duration_s": DURATION_S, "rate_hz": 1000, "repeat": args.repeat,
+        "clock": "process_time",
         "realtime_factor": DURATION_S / best["link"],
+        "realtime_factor_wall": DURATION_S / best["wall"],
         "realtime_factor_vehicle": DURATION_S / best["vehicle"],
         "realtime_factor_physics": DURATION_S / best["physics"],
         "realtime_factor_baseline": DURATION_S / best["baseline"],
@@ -122,6 +130,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'part':30s} {'µs / sim ms':>12s} {'× real time':>12s}", file=sys.stderr)
     for name, u, f in rows:
         print(f"{name:30s} {u:12.2f} {f:12.1f}", file=sys.stderr)
+    print(f"wall-clock real-time factor of the full flight: {result['realtime_factor_wall']:.1f}×",
+          file=sys.stderr)
     print(f"hot RK4 is {result['physics_speedup_vs_baseline']:.1f}× the baseline; final position "
           f"({flight['final_x_m']:+.3f}, {flight['final_y_m']:+.3f}, {flight['final_z_m']:.3f}) m",
           file=sys.stderr)

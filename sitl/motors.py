@@ -63,20 +63,30 @@ class Motors:
         return self._prop.force(d * self.vbat)
 
     def set_pwm(self, m1: int, m2: int, m3: int, m4: int) -> None:
-        """New motor PWM ratios (``motor.m1…m4``); only changed motors are re-evaluated."""
-        o1, o2, o3, o4 = self.pwm
-        if m1 == o1 and m2 == o2 and m3 == o3 and m4 == o4:
+        """New motor PWM ratios (``motor.m1…m4``); re-evaluates the static thrusts."""
+        if self._mode is ThrustMode.IDEAL:
+            sf = self.static_force
+            self.ss1, self.ss2, self.ss3, self.ss4 = sf(m1), sf(m2), sf(m3), sf(m4)
+            self.pwm = (m1, m2, m3, m4)
             return
+        # inlined `static_force` for the cubic props (the hot path)
+        pr = self._prop
+        c0, c1, c2, c3 = pr.c0, pr.c1, pr.c2, pr.c3
+        sh = self._shift
+        k = self._scale * self.vbat
+        v = (m1 >> sh) * k
+        f = c0 + v * (c1 + v * (c2 + v * c3)) if m1 > 0 else 0.0
+        self.ss1 = f if f > 0.0 else 0.0
+        v = (m2 >> sh) * k
+        f = c0 + v * (c1 + v * (c2 + v * c3)) if m2 > 0 else 0.0
+        self.ss2 = f if f > 0.0 else 0.0
+        v = (m3 >> sh) * k
+        f = c0 + v * (c1 + v * (c2 + v * c3)) if m3 > 0 else 0.0
+        self.ss3 = f if f > 0.0 else 0.0
+        v = (m4 >> sh) * k
+        f = c0 + v * (c1 + v * (c2 + v * c3)) if m4 > 0 else 0.0
+        self.ss4 = f if f > 0.0 else 0.0
         self.pwm = (m1, m2, m3, m4)
-        sf = self.static_force
-        if m1 != o1:
-            self.ss1 = sf(m1)
-        if m2 != o2:
-            self.ss2 = sf(m2)
-        if m3 != o3:
-            self.ss3 = sf(m3)
-        if m4 != o4:
-            self.ss4 = sf(m4)
 
     def set_vbat(self, vbat: float) -> None:
         """Battery terminal voltage changed [V]."""

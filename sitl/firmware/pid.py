@@ -73,8 +73,10 @@ class Pid:
         e = desired - measured
         dm = measured - self.prev_measured
         if is_yaw:
-            e = wrap180(e)
-            dm = wrap180(dm)
+            if not -180.0 <= e <= 180.0:
+                e = wrap180(e)
+            if not -180.0 <= dm <= 180.0:
+                dm = wrap180(dm)
         self.error = e
         dt = self.dt
         integ = self.integ + e * dt

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from sitl.config import SitlConfig
 from sitl.dynamics import RigidBody, rk4_reference
@@ -92,3 +93,23 @@ def test_ground_contact_rests_and_lifts_off():
         b.step(0.001, 0.0, 0.0, 0.0, 0.0)  # falls back: never below the floor
         assert b.z >= 0.0
     assert b.on_ground and b.vz == 0.0
+
+
+def test_motor_map_lag_and_torque_signs():
+    from sitl.motors import Motors
+
+    m = Motors(P, 0.001, 4.0)
+    for pwm in (0, 255, 256, 20000, 39000, 65535):
+        m.set_pwm(pwm, pwm, pwm, pwm)
+        assert m.ss1 == m.static_force(pwm)
+    v = (39000 >> 8) / 256 * 4.0  # 8-bit PWM, duty × V_bat
+    assert m.static_force(39000) == P.real_prop.force(v)
+    m.set_pwm(40000, 40000, 40000, 40000)
+    m.step()
+    assert m.f1 == pytest.approx(m.ss1 * (1 - math.exp(-0.001 / 0.07)), rel=1e-12)
+    m = Motors(P, 0.001, 4.0)
+    m.set_pwm(40000, 0, 0, 0)  # M1 (front-right, CCW) alone: right side up, nose up, CW reaction
+    for _ in range(100):
+        m.step()
+    assert m.mx < 0 and m.my < 0 and m.mz < 0
+    assert m.mz == pytest.approx(-P.yaw_torque_ratio_m * m.f1)
