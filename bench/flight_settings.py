@@ -27,9 +27,11 @@ VARIANTS = {
     "sgn(e_p) in (25)": [("boundary_layer_m: 0.05", "boundary_layer_m: 0.0")],
     "sgn(e_Θ) in (43)": [("boundary_layer_rad: 0.05", "boundary_layer_rad: 0.0")],
     "Θ_d filter 100 rad/s": [("omega_radps: 30.0", "omega_radps: 100.0")],
-    "tilt limit 30°": [("max_tilt_deg: 20.0", "max_tilt_deg: 30.0")],
+    "tilt limit 20°": [("max_tilt_deg: 15.0", "max_tilt_deg: 20.0")],
+    "tilt limit 30°": [("max_tilt_deg: 15.0", "max_tilt_deg: 30.0")],
 }
-VARIANTS["all as printed"] = [s for v in list(VARIANTS.values())[1:] for s in v]
+VARIANTS["all as printed"] = [s for k in ("sgn(e_p) in (25)", "sgn(e_Θ) in (43)", "Θ_d filter 100 rad/s",
+                                         "tilt limit 30°") for s in VARIANTS[k]]
 
 
 def step_end_errors(log, mission) -> list[float]:

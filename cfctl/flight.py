@@ -287,17 +287,28 @@ class FlightRunner:
         self._wait_until_can_fly()
 
     def _wait_until_can_fly(self) -> None:
-        """The high-level commander refuses a take-off until the supervisor allows flight."""
+        """The high-level commander refuses a take-off until the supervisor allows flight.
+
+        The supervisor is asked directly (its state moves at 25 Hz, faster than the logged
+        bitfield), and "can fly" must hold on two reads 0.1 s apart: arming passes through
+        states where it drops again for a few supervisor ticks.
+        """
         t = self._now()
         deadline = t + self.options.arming_timeout_s
+        since = None
         while True:
-            s = self._fresh_state()
-            if s.supervisor_info & SUP_CAN_FLY:
-                return
+            self._fresh_state()
+            info = self.link.supervisor_info()
+            if info & SUP_CAN_FLY:
+                since = t if since is None else since
+                if t - since >= 0.1:
+                    return
+            else:
+                since = None
             if t >= deadline:
                 raise SafetyAbort(
                     f"the supervisor did not allow flight within {self.options.arming_timeout_s} s "
-                    f"(supervisor.info = {s.supervisor_info:#06x}); check arming and the battery")
+                    f"(supervisor.info = {info:#06x}); check arming and the battery")
             t += 0.02
             self.link.sleep_until(self._t0 + t)
 
@@ -364,6 +375,10 @@ class FlightRunner:
                 target = self.mission.reference(0.0)
                 hover = Reference(p=(target.p[0], target.p[1], spec.takeoff.height_m))
                 self._hl_phase("takeoff", spec.takeoff.duration_s + self.options.takeoff_settle_s, hover)
+                z = self._fresh_state().z_m
+                if z < 0.5 * spec.takeoff.height_m:
+                    raise SafetyAbort(f"the take-off did not happen: z = {z:.3f} m after "
+                                      f"{spec.takeoff.duration_s} s (target {spec.takeoff.height_m} m)")
             early = self._fly_mission()
             if early:
                 outcome, reason = Outcome.ABORTED, early

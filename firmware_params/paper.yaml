@@ -59,7 +59,7 @@ command_filter:             # second-order filter giving Θ_d, dΘ_d/dt, d²Θ_d
   omega_radps: 30.0
   zeta: 1.0
 limits:
-  max_tilt_deg: 20.0        # the firmware PID's own limit; the attitude loop overshoots it by ~12° on 1 m steps
+  max_tilt_deg: 15.0        # onboard, the attitude law overshoots a 20° command by ~14° with the motor lag; 15° peaks at ~26°
   max_thrust_n: 0.48        # firmware map: 4 x 0.12 N
   min_u3_mps2: 0.5          # guard u~3 > 0 in (10)
   max_torque_nm: [0.01, 0.01, 0.005]

@@ -84,6 +84,8 @@ def run(args: argparse.Namespace) -> int:
                          "`cfctl reproduce` (fig3…fig8)")
     if args.rate is not None and not 1.0 <= args.rate <= 500.0:
         raise InputError("--rate", str(args.rate), "must be between 1 and 500 Hz")
+    if not 0.05 <= args.link_timeout <= 10.0:
+        raise InputError("--link-timeout", str(args.link_timeout), "must be between 0.05 and 10 s")
     params_path = Path(args.params) if args.params else DEFAULT_PARAMS
     params = load_controller_params(params_path, console=Console(stderr=True))
     mode = Mode(args.mode)
@@ -98,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     options = FlightOptions(mode=mode, controller=args.controller, rate_hz=args.rate,
                             link_loss_timeout_s=args.link_timeout)
     log_path = _log_path(args.log, mission)
-    link = open_link(uri, **_link_options(uri, mode, args.controller, params, onboard))
+    link = open_link(uri, **_link_options(uri, mode, args.controller, params, onboard, args.link_timeout))
     try:
         runner = FlightRunner(link, mission, log_path, options, controller,
                               meta={"params": {"path": str(params_path), "values": params_summary(params)}})
@@ -116,9 +118,13 @@ def run(args: argparse.Namespace) -> int:
     return result.exit_code
 
 
-def _link_options(uri: str, mode: Mode, controller: str, params, onboard: str = "python") -> dict:
-    """Backend options: the SITL installs the onboard FTSMC the firmware app would provide."""
-    if uri.startswith("sitl://") and mode is Mode.ONBOARD and controller == "ftsmc":
+def _link_options(uri: str, mode: Mode, controller: str, params, onboard: str = "python",
+                  link_timeout_s: float = 0.5) -> dict:
+    """Backend options: the SITL installs the onboard FTSMC the firmware app would provide;
+    a cflib link gets the same link-loss timeout as the runner."""
+    if not uri.startswith("sitl://"):
+        return {"link_loss_timeout_s": link_timeout_s}
+    if mode is Mode.ONBOARD and controller == "ftsmc":
         from cfctl.controllers import make_onboard_controller
 
         return {"onboard_controller": make_onboard_controller(params, onboard)}

@@ -146,6 +146,9 @@ class Link(Protocol):
     def emergency_stop(self) -> None:
         """Supervisor emergency stop (latched until reboot)."""
 
+    def supervisor_info(self) -> int:
+        """The supervisor bitfield queried now (port 9), not the last logged sample."""
+
     def set_param(self, name: str, value: float) -> None:
         """Write a firmware parameter ``group.name``."""
 
