@@ -373,7 +373,9 @@ def main(argv: list[str] | None = None) -> int:
         "m4_emulated": emu,
         "host_callgrind": cg,
         "budget_cycles": BUDGET_CYCLES,
-        "targets": {"host_full_step_le_1us": host["full"] <= 1000.0},
+        "targets": {"host_full_step_le_1us": host["full"] <= 1000.0,
+                    "m4_worst_tick_lt_16800_cycles": (emu["full"]["cycles_estimate_max"] < BUDGET_CYCLES
+                                                      if emu.get("available") else None)},
     }
     print(json.dumps(result, indent=2))
     err = sys.stderr
