@@ -173,7 +173,6 @@ class RigidBody:
         dq1 = a2 * p * r + by
         dr1 = a3 * p * q + bz
         # --- k2
-        vx2 = vx + hh * ax1; vy2 = vy + hh * ay1; vz2 = vz + hh * az1
         ph2 = ph + hh * dph1; th2 = th + hh * dth1; ps2 = ps + hh * dps1
         p2 = p + hh * dp1; q2 = q + hh * dq1; r2 = r + hh * dr1
         sph = sin(ph2); cph = cos(ph2); sth = sin(th2); cth = cos(th2); sps = sin(ps2); cps = cos(ps2)
@@ -188,7 +187,6 @@ class RigidBody:
         dq2 = a2 * p2 * r2 + by
         dr2 = a3 * p2 * q2 + bz
         # --- k3
-        vx3 = vx + hh * ax2; vy3 = vy + hh * ay2; vz3 = vz + hh * az2
         ph3 = ph + hh * dph2; th3 = th + hh * dth2; ps3 = ps + hh * dps2
         p3 = p + hh * dp2; q3 = q + hh * dq2; r3 = r + hh * dr2
         sph = sin(ph3); cph = cos(ph3); sth = sin(th3); cth = cos(th3); sps = sin(ps3); cps = cos(ps3)
@@ -203,7 +201,6 @@ class RigidBody:
         dq3 = a2 * p3 * r3 + by
         dr3 = a3 * p3 * q3 + bz
         # --- k4
-        vx4 = vx + h * ax3; vy4 = vy + h * ay3; vz4 = vz + h * az3
         ph4 = ph + h * dph3; th4 = th + h * dth3; ps4 = ps + h * dps3
         p4 = p + h * dp3; q4 = q + h * dq3; r4 = r + h * dr3
         sph = sin(ph4); cph = cos(ph4); sth = sin(th4); cth = cos(th4); sps = sin(ps4); cps = cos(ps4)
@@ -217,13 +214,16 @@ class RigidBody:
         dp4 = a1 * q4 * r4 + bx
         dq4 = a2 * p4 * r4 + by
         dr4 = a3 * p4 * q4 + bz
+        # ṗ = v and v̇ = a(Θ) do not depend on p or v, so RK4's position update reduces exactly to
+        # p + h v + h²/6 (a1 + a2 + a3) and its velocity update to v + h/6 (a1 + 2 a2 + 2 a3 + a4).
         h6 = h / 6.0
-        z = self.z + h6 * (vz + 2.0 * (vz2 + vz3) + vz4)
+        hh6 = h * h6
+        z = self.z + h * vz + hh6 * (az1 + az2 + az3)
         vz = vz + h6 * (az1 + 2.0 * (az2 + az3) + az4)
         if z <= 0.0 and vz <= 0.0:
             # Touch-down: the floor absorbs the impact, the body comes to rest level.
-            self.x += h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
-            self.y += h6 * (vy + 2.0 * (vy2 + vy3) + vy4)
+            self.x += h * vx + hh6 * (ax1 + ax2 + ax3)
+            self.y += h * vy + hh6 * (ay1 + ay2 + ay3)
             self.z = 0.0
             self.vx = self.vy = self.vz = 0.0
             self.ph = self.th = 0.0
@@ -231,8 +231,8 @@ class RigidBody:
             self.p = self.q = self.r = 0.0
             self.on_ground = True
             return
-        self.x += h6 * (vx + 2.0 * (vx2 + vx3) + vx4)
-        self.y += h6 * (vy + 2.0 * (vy2 + vy3) + vy4)
+        self.x += h * vx + hh6 * (ax1 + ax2 + ax3)
+        self.y += h * vy + hh6 * (ay1 + ay2 + ay3)
         self.z = z
         self.vx = vx + h6 * (ax1 + 2.0 * (ax2 + ax3) + ax4)
         self.vy = vy + h6 * (ay1 + 2.0 * (ay2 + ay3) + ay4)

@@ -17,6 +17,7 @@ install, ``config`` a base `SitlConfig` (the URI's options and ``uri_options`` a
 from __future__ import annotations
 
 import math
+import operator
 import struct
 import time
 from collections import deque
@@ -42,9 +43,13 @@ _FETCH = {"uint8_t": "<B", "uint16_t": "<H", "uint32_t": "<I", "int8_t": "<b", "
           "int32_t": "<i", "float": "<f", "FP16": "<e"}
 
 
-def _block_sampler(log, block: LogBlock):
+def _block_sampler(log, block: LogBlock, estimator=None, tick=None):
     """A function returning ``{name: value}`` for ``block``, each value read in its storage type
-    and converted to the block's fetch type, as the firmware's ``logRunBlock`` does."""
+    and converted to the block's fetch type, as the firmware's ``logRunBlock`` does.
+
+    Float variables fetched as float are rounded to float32 in one pack; plain state-estimate
+    fields (getters tagged ``estimator_attr``) are read in one go after one estimator refresh.
+    """
     names = [name for name, _ in block.variables]
     fast, slow = [], []
     for name, t in block.variables:
@@ -53,12 +58,22 @@ def _block_sampler(log, block: LogBlock):
             fast.append((name, var.getter))
         else:
             slow.append((name, var, t))
+    fast_names = [n for n, _ in fast]
+    attrs = [getattr(g, "estimator_attr", None) for _, g in fast]
+    bulk = None
+    if estimator is not None and fast and all(attrs):
+        bulk = operator.attrgetter(*attrs) if len(attrs) > 1 else (lambda o, a=attrs[0]: (getattr(o, a),))
+    getters = [g for _, g in fast]
     fmt = "<" + "f" * len(fast)
     pack, unpack = struct.pack, struct.unpack
 
     def sample() -> dict[str, float]:
-        out = dict(zip([n for n, _ in fast], unpack(fmt, pack(fmt, *[float(g()) for _, g in fast])),
-                       strict=True))
+        if bulk is not None:
+            estimator.update(tick())
+            raw = bulk(estimator)
+        else:
+            raw = [float(g()) for g in getters]
+        out = dict(zip(fast_names, unpack(fmt, pack(fmt, *raw)), strict=True))
         for name, var, t in slow:
             out[name] = fetch_as(t, var.value())
         return {n: out[n] for n in names}
@@ -148,7 +163,9 @@ class SitlLink:
         self._sender = CommandSender(self._cf, thrust_map)
         self._t0 = self.vehicle.t_ms
         self._due = [self._t0 for _ in blocks]
-        self._samplers = [_block_sampler(self.vehicle.log, b) for b in blocks]
+        fw = self.vehicle.firmware
+        self._samplers = [_block_sampler(self.vehicle.log, b, self.vehicle.estimator, lambda: fw.now)
+                          for b in blocks]
         self._pending: deque[tuple[int, int, dict]] = deque()
         self._values: dict[str, float] = {}
         self._sample_t_ms: int | None = None

@@ -13,6 +13,8 @@ import math
 
 from sitl.firmware.types import StabMode
 
+_DIS, _ABS, _VEL = int(StabMode.DISABLE), int(StabMode.ABS), int(StabMode.VELOCITY)
+
 ATTITUDE_DT = 0.002
 POSITION_DT = 0.01
 
@@ -211,20 +213,25 @@ class PidController:
                     self.reset_all(est)
                 self._mode_key = key
         if tick % 2 == 0:
-            if mode.yaw == StabMode.VELOCITY:
-                self.att_yaw = wrap180(self.att_yaw + sp.attitude_rate.yaw * ATTITUDE_DT)
-            elif mode.yaw == StabMode.ABS:
-                self.att_yaw = sp.attitude.yaw
-            elif mode.quat == StabMode.ABS:
+            my = mode.yaw
+            if my == _VEL:
+                yaw_d = self.att_yaw + sp.attitude_rate.yaw * ATTITUDE_DT
+            elif my == _ABS:
+                yaw_d = sp.attitude.yaw
+            elif mode.quat == _ABS:
                 q = sp.attitude_quaternion
-                self.att_yaw = math.degrees(math.atan2(2.0 * (q.w * q.z + q.x * q.y),
-                                                       1.0 - 2.0 * (q.y * q.y + q.z * q.z)))
-            self.att_yaw = wrap180(self.att_yaw)
+                yaw_d = math.degrees(math.atan2(2.0 * (q.w * q.z + q.x * q.y),
+                                                1.0 - 2.0 * (q.y * q.y + q.z * q.z)))
+            else:
+                yaw_d = self.att_yaw
+            if not -180.0 <= yaw_d <= 180.0:
+                yaw_d = wrap180(yaw_d)
+            self.att_yaw = yaw_d
             if tick % 10 == 0:
                 self._position(sp, est)
-            if mode.z == StabMode.DISABLE:
+            if mode.z == _DIS:
                 self.actuator_thrust = sp.thrust
-            if mode.x == StabMode.DISABLE or mode.y == StabMode.DISABLE:
+            if mode.x == _DIS or mode.y == _DIS:
                 self.att_roll = sp.attitude.roll
                 self.att_pitch = sp.attitude.pitch
             # attitude loop (deg → deg/s)
@@ -235,10 +242,10 @@ class PidController:
             rp = pp.update(est.pitch)
             py.desired = self.att_yaw
             ry = py.update(est.yaw, True)
-            if mode.roll == StabMode.VELOCITY:
+            if mode.roll == _VEL:
                 rr = sp.attitude_rate.roll
                 pr.reset(est.roll)
-            if mode.pitch == StabMode.VELOCITY:
+            if mode.pitch == _VEL:
                 rp = sp.attitude_rate.pitch
                 pp.reset(est.pitch)
             self.rate_roll, self.rate_pitch, self.rate_yaw = rr, rp, ry
@@ -266,17 +273,17 @@ class PidController:
         c, s = math.cos(yaw), math.sin(yaw)
         px, py = sp.position.x, sp.position.y
         vsx, vsy, vsz = sp.velocity.x, sp.velocity.y, sp.velocity.z
-        if mode.x == StabMode.ABS:
+        if mode.x == _ABS:
             self.pos_x.desired = px * c + py * s
             vsx = self.pos_x.update(est.x * c + est.y * s)
         elif not sp.velocity_body:
             vsx = sp.velocity.x * c + sp.velocity.y * s
-        if mode.y == StabMode.ABS:
+        if mode.y == _ABS:
             self.pos_y.desired = -px * s + py * c
             vsy = self.pos_y.update(-est.x * s + est.y * c)
         elif not sp.velocity_body:
             vsy = sp.velocity.y * c - sp.velocity.x * s
-        if mode.z == StabMode.ABS:
+        if mode.z == _ABS:
             self.pos_z.desired = sp.position.z
             vsz = self.pos_z.update(est.z)
         self.vel_sp = (vsx, vsy, vsz)

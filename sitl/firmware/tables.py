@@ -47,6 +47,7 @@ def _register_logs(fw: Firmware) -> None:
         def get():
             est.update(fw.now)
             return getattr(est, attr)
+        get.estimator_attr = attr  # lets a bulk reader fetch several estimate fields at once
         return get
 
     def acc_w(i: int):
