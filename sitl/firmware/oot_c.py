@@ -39,7 +39,7 @@ class _Vec3(ct.Structure):
 
 
 class _Quat(ct.Structure):
-    _fields_ = [("x", f32), ("y", f32), ("z", f32), ("w", f32)]
+    _fields_ = [("timestamp", u32), ("x", f32), ("y", f32), ("z", f32), ("w", f32)]
 
 
 class _Axis3f(ct.Structure):

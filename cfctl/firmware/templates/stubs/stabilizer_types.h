@@ -30,6 +30,7 @@ typedef struct vec3_s acc_t;
 typedef struct vec3_s jerk_t;
 
 typedef struct quaternion_s {
+  uint32_t timestamp;           /* as in the firmware (the facts doc lists only the 4 floats) */
   union {
     struct {
       float q0;
