@@ -1,0 +1,66 @@
+"""`SitlLink` as a `cfctl.link.base.Link`: time, telemetry, parameters, health, close."""
+
+from __future__ import annotations
+
+import pytest
+
+from cfctl.errors import LinkError
+from cfctl.link import open_link
+from cfctl.link.base import Link
+from sitl.link import SitlLink, fetch_as
+
+
+def test_is_a_link_and_open_link_finds_it():
+    link = open_link("sitl://?seed=2")
+    assert isinstance(link, SitlLink) and isinstance(link, Link)
+    assert link.config.seed == 2 and link.now() == 0.0
+    assert link.state() is not None  # a first sample at connection
+
+
+def test_sleep_until_steps_whole_ms_and_telemetry_follows_block_periods():
+    link = SitlLink("sitl://?z0=1")
+    link.sleep_until(0.0555)
+    assert link.vehicle.t_ms == 55 and link.now() == pytest.approx(0.055)
+    s = link.state()
+    assert s.t_s == pytest.approx(0.05)  # pose/attitude blocks every 10 ms
+    assert link.health().telemetry_age_s == pytest.approx(0.005)
+
+
+def test_telemetry_latency_option():
+    link = SitlLink("sitl://?z0=2", telemetry_latency_ms=20)
+    link.sleep_until(0.1)
+    assert link.state().t_s == pytest.approx(0.08)
+
+
+def test_fetch_type_conversion_is_c_like():
+    assert fetch_as("uint16_t", 37000.9) == 37000
+    assert fetch_as("uint16_t", 70000) == 70000 - 65536
+    assert fetch_as("int16_t", -3.7) == -3
+    assert fetch_as("float", 0.1) == pytest.approx(0.1, rel=1e-7) and fetch_as("float", 0.1) != 0.1
+
+
+def test_params_are_type_coerced_and_errors_are_link_errors():
+    link = SitlLink("sitl://")
+    link.set_param("posCtlPid.xKp", 2.5)
+    assert link.get_param("posCtlPid.xKp") == 2.5
+    assert link.vehicle.firmware.pid.pos_x.kp == 2.5
+    link.set_param("flightmode.stabModeYaw", 1.9)  # uint8: truncated like C
+    assert link.get_param("flightmode.stabModeYaw") == 1
+    with pytest.raises(LinkError):
+        link.set_param("deck.bcFlow2", 0)  # read-only
+    with pytest.raises(LinkError):
+        link.get_param("no.such")
+
+
+def test_close_sends_stop_and_refuses_further_use():
+    link = SitlLink("sitl://")
+    link.close()
+    link.close()
+    assert link.vehicle.firmware.commander.setpoint.thrust == 0.0
+    with pytest.raises(LinkError):
+        link.sleep_until(1.0)
+
+
+def test_options_override_the_uri():
+    link = SitlLink("sitl://?mass=0.03", tau=0.05)
+    assert link.config.model.mass_kg == 0.03 and link.config.model.motor_tau_s == 0.05
