@@ -387,7 +387,7 @@ def _merge(cfg: SweepConfig, parts: list[ChunkResult], wall: float, workers: int
                        sum(p.seconds for p in parts), workers)
 
 
-def run_sweep(cfg: SweepConfig, workers: int | None = None, chunk: int = 1000,
+def run_sweep(cfg: SweepConfig, workers: int | None = None, chunk: int = 2000,
               engine: str = "process",
               progress: Callable[[int, int], None] | None = None) -> SweepResult:
     """Run the sweep in chunks of ``chunk`` vehicles on ``workers`` processes (default all cores).
@@ -398,7 +398,9 @@ def run_sweep(cfg: SweepConfig, workers: int | None = None, chunk: int = 1000,
     if n < 1:
         raise InputError("--n", str(n), "must be ≥ 1")
     workers = workers or os.cpu_count() or 1
-    parts_spec = chunks(n, max(1, min(chunk, math.ceil(n / workers))))
+    # a multiple of the worker count, each chunk at most ``chunk`` vehicles (even load)
+    n_chunks = workers * math.ceil(n / (workers * max(1, chunk)))
+    parts_spec = chunks(n, max(1, math.ceil(n / n_chunks)))
     t0 = time.perf_counter()
     parts: list[ChunkResult] = []
     done = 0

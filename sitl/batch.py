@@ -739,7 +739,8 @@ class BatchCascade:
         np.multiply(u[1], cps, out=t[2])
         num -= t[2]
         num /= un
-        np.clip(num, -1.0, 1.0, out=num)
+        np.minimum(num, 1.0, out=num)
+        np.maximum(num, -1.0, out=num)
         np.arcsin(num, out=self.roll_d)
         # observer: f = Ũ1 − g E_z − p̈_d with the Ũ1 actually applied: (u1/m) R(Θ) E_z of the
         # measured attitude (6)–(8) on a rigid body, the commanded vector on system (11)

@@ -37,7 +37,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     p.add_argument("--engine", choices=ENGINES, default="process",
                    help="process (default, concurrent.futures); dask or ray if installed")
-    p.add_argument("--chunk", type=int, default=1000, help="vehicles per chunk (default 1000)")
+    p.add_argument("--chunk", type=int, default=2000, help="most vehicles per chunk (default 2000)")
     p.add_argument("--case", default=None, metavar="JSON",
                    help='run one given initial condition, e.g. \'{"p0":[1,0,0],"v0":[9,0,0]}\'')
     p.add_argument("--index", type=int, default=None,
