@@ -1,0 +1,57 @@
+"""High-level commander replies, state rules, and flight without a ground station."""
+
+from __future__ import annotations
+
+import struct
+
+from sitl.firmware import hlcommander as hl
+from sitl.firmware import supervisor as sv
+from sitl.link import SitlLink
+
+
+def _reply(link: SitlLink, data: bytes) -> bytes:
+    router = link.vehicle.router
+    router.drain()
+    router.receive(0x8C, data)
+    out = [p for h, p in router.drain() if h >> 4 == 8]
+    assert len(out) == 1 and len(out[0]) == 4
+    return out[0]
+
+
+def test_replies_and_planner_rules():
+    link = SitlLink("sitl://")
+    link.sleep_until(0.02)  # supervisor not ready yet: motion refused with EBUSY
+    takeoff = struct.pack("<BBff?f", 7, 0, 0.3, 0.0, True, 1.0)
+    assert _reply(link, takeoff) == bytes((7, 0, 0x9A, hl.EBUSY))  # bytes 1–2 echoed
+    link.sleep_until(0.3)
+    assert _reply(link, takeoff)[3] == 0
+    assert _reply(link, takeoff)[3] == 1  # not IDLE any more
+    assert _reply(link, bytes((5, 0, 0, 0, 0, 0, 0, 0x80, 0x3F)))[3] == hl.ENOEXEC  # no trajectories
+    link.vehicle.params.set("hlCommander.groupmask", 0b10)
+    stop_other_group = bytes((3, 0b01))
+    assert _reply(link, stop_other_group)[3] == 0 and link.vehicle.firmware.hl.state == hl.FLYING
+    assert _reply(link, bytes((3, 0b10)))[3] == 0 and link.vehicle.firmware.hl.state == hl.IDLE
+
+
+def test_flight_continues_without_ground_station_and_relative_go_to():
+    link = SitlLink("sitl://")
+    link.sleep_until(0.3)
+    link.takeoff(0.4, 1.5)
+    link.sleep_until(6.0)  # nothing sent for 5.7 s: the HL commander feeds the watchdog
+    v = link.vehicle
+    assert v.supervisor.state == sv.FLYING and abs(link.state().z_m - 0.4) < 0.03
+    link.cf.high_level_commander.go_to(0.3, -0.2, 0.0, 0.0, 1.5, relative=True)
+    link.sleep_until(9.0)
+    s = link.state()
+    assert abs(s.x_m - 0.3) < 0.03 and abs(s.y_m + 0.2) < 0.03 and abs(s.z_m - 0.4) < 0.03
+    # a low-level setpoint takes over and stops the planner
+    link.send_position(0.0, 0.0, 0.4, 0.0)
+    assert v.firmware.hl.state == hl.IDLE
+
+
+def test_low_battery_only_signals():
+    link = SitlLink("sitl://?soc=0.0")
+    link.sleep_until(6.0)
+    v = link.vehicle
+    assert v.log.get("pm.vbat") < 3.2 and v.log.get("pm.state") == 3
+    assert v.log.get("pm.batteryLevel") == 0 and v.supervisor.can_fly
