@@ -17,6 +17,8 @@ CRTP services registered on the router: 3 (RPYT), 6 (localization), 7 (generic s
 
 from __future__ import annotations
 
+import math
+
 from sitl.battery import Battery
 from sitl.dynamics import RigidBody
 from sitl.firmware.commander import Commander
@@ -31,6 +33,7 @@ from sitl.firmware.power import PowerStage
 from sitl.firmware.registry import LogRegistry, ParamRegistry
 from sitl.firmware.setpoint import GenericDecoder, RpytDecoder
 from sitl.firmware.supervisor import SUPERVISOR_PERIOD_MS, WARNING_LEVEL_OUT, Supervisor
+from sitl.firmware.tables import register_tables
 from sitl.firmware.types import (
     NULL_SETPOINT,
     ZERO_CONTROL,
@@ -76,6 +79,7 @@ class Firmware:
         """``stabilizer.controller`` as read back (the active id after the first tick)."""
         self.controller_id = 0
         self._pending_controller: int | None = 0
+        self._explicit_controller = False
         self.estimator_param = 0
         self.control: Control = ZERO_CONTROL
         """Last output of the out-of-tree controller."""
@@ -92,8 +96,6 @@ class Firmware:
         router.register(9, lambda ch, data: self.supervisor.handle(ch, data, self.now))
         self.log = LogRegistry()
         self.params = ParamRegistry()
-        from sitl.firmware.tables import register_tables
-
         register_tables(self)
 
     # --- wiring helpers ------------------------------------------------------------------------
@@ -104,8 +106,6 @@ class Firmware:
     def _hl_estimate(self):
         e = self.estimator
         e.update(self.now)
-        import math
-
         return (e.x, e.y, e.z), (e.vx, e.vy, e.vz), math.radians(e.yaw)
 
     def _loc_supervisor(self, kind: int) -> None:
@@ -113,15 +113,23 @@ class Firmware:
 
     # --- controller selection ------------------------------------------------------------------
     def set_oot_controller(self, controller: OotController | None) -> None:
-        """Install (or remove) the out-of-tree controller; re-runs controller selection."""
+        """Install (or, with None, remove) the out-of-tree controller.
+
+        Like booting a firmware built with ``CONFIG_CONTROLLER_OOT=y``: unless
+        ``stabilizer.controller`` was written explicitly, auto-selection runs again on the next
+        tick (and picks the new controller). Removing the active one falls back to the PID.
+        """
         self.oot = controller
-        self._pending_controller = self.controller_param if self.controller_id else 0
-        if self.controller_id == CONTROLLER_ID_OOT and controller is None:
+        if not self._explicit_controller or (controller is None and self.controller_id == CONTROLLER_ID_OOT):
             self._pending_controller = 0
+        elif self.controller_id == CONTROLLER_ID_OOT:
+            self._pending_controller = CONTROLLER_ID_OOT
+            self.controller_id = 0  # re-initialise the new controller
 
     def request_controller(self, value: int) -> None:
         """``stabilizer.controller`` write; takes effect on the next tick."""
         self._pending_controller = int(value)
+        self._explicit_controller = True
 
     def _apply_controller(self) -> None:
         want = self._pending_controller

@@ -110,3 +110,16 @@ def test_legacy_oot_reproduces_the_stock_pid():
     a, b = stock.vehicle.true_state(), wrapped.vehicle.true_state()
     # the OOT runs every tick (the PID decimates itself), so trajectories agree closely
     assert (b.x, b.y, b.z) == pytest.approx((a.x, a.y, a.z), abs=2e-3)
+
+
+def test_setter_installs_and_removes():
+    v = VirtualCrazyflie()
+    v.step(1)
+    assert v.params.get("stabilizer.controller") == 1
+    ctl = HoverPd()
+    v.set_oot_controller(ctl)
+    v.step(1)
+    assert v.params.get("stabilizer.controller") == 6 and ctl.inits == 1
+    v.set_oot_controller(None)
+    v.step(1)
+    assert v.params.get("stabilizer.controller") == 1
