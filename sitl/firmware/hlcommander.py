@@ -20,7 +20,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from sitl.firmware.commander import PRIORITY_HIGHLEVEL, Commander
-from sitl.firmware.types import Attitude, SetpointMode, Vec3
+from sitl.firmware.types import Attitude, Vec3, mode_of
 
 IDLE, FLYING, LANDING, DISABLED = 0, 1, 3, 4
 EBUSY, ENOEXEC = 16, 8
@@ -156,7 +156,7 @@ class HighLevelCommander:
             jerk=Vec3(jerk[0], jerk[1], jerk[2]),
             attitude=Attitude(0.0, 0.0, math.degrees(math.remainder(pos[3], 2.0 * math.pi))),
             attitude_rate=Attitude(0.0, 0.0, math.degrees(vel[3])),
-            mode=SetpointMode(1, 1, 1, 0, 0, 1, 0))
+            mode=mode_of(1, 1, 1, 0, 0, 1, 0))
 
     def block(self) -> None:
         """Supervisor forbids flight: a running plan is stopped."""

@@ -107,15 +107,6 @@ class Pid:
             self.lpf.reset()
 
 
-def _sat16(x: float) -> int:
-    """``saturateSignedInt16``: clamp to ±32767 and truncate toward zero."""
-    if x > 32767.0:
-        return 32767
-    if x < -32767.0:
-        return -32767
-    return int(x)
-
-
 PID_PARAMS = (
     # (firmware group, name prefix, PidController attribute): params <prefix>_kp/_ki/_kd/_kff
     ("pid_rate", "roll", "roll_rate"), ("pid_rate", "pitch", "pitch_rate"),
@@ -254,9 +245,13 @@ class PidController:
             q1.desired = rr
             q2.desired = rp
             q3.desired = ry
-            self.roll = _sat16(q1.update(est.gyro_x))
-            self.pitch = _sat16(q2.update(-est.gyro_y))
-            self.yaw = -_sat16(q3.update(est.gyro_z))
+            # saturateSignedInt16 (±32767, truncation toward zero), inlined
+            o = q1.update(est.gyro_x)
+            self.roll = 32767 if o > 32767.0 else (-32767 if o < -32767.0 else int(o))
+            o = q2.update(-est.gyro_y)
+            self.pitch = 32767 if o > 32767.0 else (-32767 if o < -32767.0 else int(o))
+            o = q3.update(est.gyro_z)
+            self.yaw = -(32767 if o > 32767.0 else (-32767 if o < -32767.0 else int(o)))
         self.thrust = self.actuator_thrust
         if self.thrust == 0.0:
             self.roll = self.pitch = self.yaw = 0

@@ -17,7 +17,7 @@ import math
 import struct
 
 from sitl.firmware.commander import PRIORITY_CRTP, Commander
-from sitl.firmware.types import Attitude, Quaternion, SetpointMode, Vec3
+from sitl.firmware.types import Attitude, Quaternion, Vec3, mode_of
 
 A, V, D = 1, 2, 0  # StabMode ABS, VELOCITY, DISABLE
 
@@ -104,7 +104,7 @@ class RpytDecoder:
                 velocity = Vec3(pitch / 30.0, roll / 30.0, velocity.z)
         self._cmd.submit(PRIORITY_CRTP, attitude=att, attitude_rate=rate, thrust=thrust,
                          position=position, velocity=velocity,
-                         mode=SetpointMode(mx, my, mz, mroll, mpitch, myaw, D))
+                         mode=mode_of(mx, my, mz, mroll, mpitch, myaw, D))
 
 
 class GenericDecoder:
@@ -133,21 +133,21 @@ class GenericDecoder:
                 vx, vy, vz, yr = _F4.unpack_from(b)
                 return dict(velocity=Vec3(vx, vy, vz),
                             attitude_rate=Attitude(0.0, 0.0, -yr if kind == 1 else yr),
-                            mode=SetpointMode(V, V, V, D, D, V, D))
+                            mode=mode_of(V, V, V, D, D, V, D))
             if kind in (2, 9):  # z distance (roll/pitch passed through: legacy pitch)
                 r, p, yr, z = _F4.unpack_from(b)
                 return dict(attitude=Attitude(r, p, 0.0),
                             attitude_rate=Attitude(0.0, 0.0, -yr if kind == 2 else yr),
-                            position=Vec3(0.0, 0.0, z), mode=SetpointMode(D, D, A, A, A, V, D))
+                            position=Vec3(0.0, 0.0, z), mode=mode_of(D, D, A, A, A, V, D))
             if kind == 4:  # altitude hold
                 r, p, yr, vz = _F4.unpack_from(b)
                 return dict(attitude=Attitude(r, p, 0.0), attitude_rate=Attitude(0.0, 0.0, yr),
-                            velocity=Vec3(0.0, 0.0, vz), mode=SetpointMode(D, D, V, A, A, V, D))
+                            velocity=Vec3(0.0, 0.0, vz), mode=mode_of(D, D, V, A, A, V, D))
             if kind in (5, 10):  # hover: body-frame velocity, absolute height
                 vx, vy, yr, z = _F4.unpack_from(b)
                 return dict(velocity=Vec3(vx, vy, 0.0), velocity_body=True,
                             attitude_rate=Attitude(0.0, 0.0, -yr if kind == 5 else yr),
-                            position=Vec3(0.0, 0.0, z), mode=SetpointMode(V, V, A, D, D, V, D))
+                            position=Vec3(0.0, 0.0, z), mode=mode_of(V, V, A, D, D, V, D))
             if kind == 6:  # full state
                 x, y, z, vx, vy, vz, ax, ay, az, q, rr, rp, ry = _FULL.unpack_from(b)
                 mrad = 180.0 / math.pi / 1000.0
@@ -156,18 +156,18 @@ class GenericDecoder:
                             acceleration=Vec3(ax / 1000.0, ay / 1000.0, az / 1000.0),
                             attitude_quaternion=decompress_quaternion(q),
                             attitude_rate=Attitude(rr * mrad, rp * mrad, ry * mrad),
-                            mode=SetpointMode(A, A, A, D, D, D, A))
+                            mode=mode_of(A, A, A, D, D, D, A))
             if kind == 7:  # position, yaw in degrees
                 x, y, z, yaw = _F4.unpack_from(b)
                 return dict(position=Vec3(x, y, z), attitude=Attitude(0.0, 0.0, yaw),
-                            mode=SetpointMode(A, A, A, D, D, A, D))
+                            mode=mode_of(A, A, A, D, D, A, D))
             if kind == 11:  # manual
                 r, p, yr, thrust, rate = _MANUAL.unpack_from(b)
                 if rate:
                     return dict(attitude_rate=Attitude(r, p, yr), thrust=float(thrust),
-                                mode=SetpointMode(D, D, D, V, V, V, D))
+                                mode=mode_of(D, D, D, V, V, V, D))
                 return dict(attitude=Attitude(r, p, 0.0), attitude_rate=Attitude(0.0, 0.0, yr),
-                            thrust=float(thrust), mode=SetpointMode(D, D, D, A, A, V, D))
+                            thrust=float(thrust), mode=mode_of(D, D, D, A, A, V, D))
         except struct.error:
             return None
         return None  # 0 = stop, and every unknown type: all zero

@@ -34,7 +34,7 @@ from __future__ import annotations
 import struct
 from collections.abc import Callable
 
-from sitl.firmware.types import NULL_SETPOINT, Attitude, Setpoint, SetpointMode
+from sitl.firmware.types import NULL_SETPOINT, Attitude, Setpoint, mode_of
 
 (NOT_INITIALIZED, PRE_FLIGHT_NOT_PASSED, PRE_FLIGHT_PASSED, ARMING, READY_TO_FLY, FLYING, LANDED,
  RESET, WARNING_LEVEL_OUT, EXCEPT_FREE_FALL, LOCKED, CRASHED) = range(12)
@@ -206,7 +206,7 @@ class Supervisor:
                             position=sp.position, velocity=sp.velocity,
                             acceleration=sp.acceleration, jerk=sp.jerk,
                             velocity_body=sp.velocity_body,
-                            mode=SetpointMode(0, 0, m.z, 1, 1, 2, m.quat))
+                            mode=mode_of(0, 0, m.z, 1, 1, 2, m.quat))
         if not self.motors_allowed:
             return NULL_SETPOINT
         return sp

@@ -93,6 +93,17 @@ class SetpointMode:
 
 MODE_DISABLED = SetpointMode()
 
+_MODES: dict[tuple[int, ...], SetpointMode] = {MODE_DISABLED.key(): MODE_DISABLED}
+
+
+def mode_of(x: int, y: int, z: int, roll: int, pitch: int, yaw: int, quat: int) -> SetpointMode:
+    """The shared `SetpointMode` for a bit-pattern (modes are immutable, so one object each)."""
+    key = (x, y, z, roll, pitch, yaw, quat)
+    m = _MODES.get(key)
+    if m is None:
+        m = _MODES[key] = SetpointMode(*key)
+    return m
+
 
 @dataclass(frozen=True, slots=True)
 class Setpoint:
