@@ -162,9 +162,9 @@ class RigidBody:
         hh = 0.5 * h
         # --- k1
         sph = sin(ph); cph = cos(ph); sth = sin(th); cth = cos(th); sps = sin(ps); cps = cos(ps)
-        ax1 = k * (sph * sps + cph * cps * sth) + d1x
-        ay1 = k * (cph * sth * sps - cps * sph) + d1y
-        az1 = k * cph * cth - g + d1z
+        ax1 = sph * sps + cph * cps * sth
+        ay1 = cph * sth * sps - cps * sph
+        az1 = cph * cth
         w = (sph * q + cph * r) / cth
         dph1 = p + w * sth
         dth1 = cph * q - sph * r
@@ -176,9 +176,9 @@ class RigidBody:
         ph2 = ph + hh * dph1; th2 = th + hh * dth1; ps2 = ps + hh * dps1
         p2 = p + hh * dp1; q2 = q + hh * dq1; r2 = r + hh * dr1
         sph = sin(ph2); cph = cos(ph2); sth = sin(th2); cth = cos(th2); sps = sin(ps2); cps = cos(ps2)
-        ax2 = k * (sph * sps + cph * cps * sth) + d1x
-        ay2 = k * (cph * sth * sps - cps * sph) + d1y
-        az2 = k * cph * cth - g + d1z
+        ax2 = sph * sps + cph * cps * sth
+        ay2 = cph * sth * sps - cps * sph
+        az2 = cph * cth
         w = (sph * q2 + cph * r2) / cth
         dph2 = p2 + w * sth
         dth2 = cph * q2 - sph * r2
@@ -190,9 +190,9 @@ class RigidBody:
         ph3 = ph + hh * dph2; th3 = th + hh * dth2; ps3 = ps + hh * dps2
         p3 = p + hh * dp2; q3 = q + hh * dq2; r3 = r + hh * dr2
         sph = sin(ph3); cph = cos(ph3); sth = sin(th3); cth = cos(th3); sps = sin(ps3); cps = cos(ps3)
-        ax3 = k * (sph * sps + cph * cps * sth) + d1x
-        ay3 = k * (cph * sth * sps - cps * sph) + d1y
-        az3 = k * cph * cth - g + d1z
+        ax3 = sph * sps + cph * cps * sth
+        ay3 = cph * sth * sps - cps * sph
+        az3 = cph * cth
         w = (sph * q3 + cph * r3) / cth
         dph3 = p3 + w * sth
         dth3 = cph * q3 - sph * r3
@@ -204,9 +204,9 @@ class RigidBody:
         ph4 = ph + h * dph3; th4 = th + h * dth3; ps4 = ps + h * dps3
         p4 = p + h * dp3; q4 = q + h * dq3; r4 = r + h * dr3
         sph = sin(ph4); cph = cos(ph4); sth = sin(th4); cth = cos(th4); sps = sin(ps4); cps = cos(ps4)
-        ax4 = k * (sph * sps + cph * cps * sth) + d1x
-        ay4 = k * (cph * sth * sps - cps * sph) + d1y
-        az4 = k * cph * cth - g + d1z
+        ax4 = sph * sps + cph * cps * sth
+        ay4 = cph * sth * sps - cps * sph
+        az4 = cph * cth
         w = (sph * q4 + cph * r4) / cth
         dph4 = p4 + w * sth
         dth4 = cph * q4 - sph * r4
@@ -214,16 +214,22 @@ class RigidBody:
         dp4 = a1 * q4 * r4 + bx
         dq4 = a2 * p4 * r4 + by
         dr4 = a3 * p4 * q4 + bz
-        # ṗ = v and v̇ = a(Θ) do not depend on p or v, so RK4's position update reduces exactly to
-        # p + h v + h²/6 (a1 + a2 + a3) and its velocity update to v + h/6 (a1 + 2 a2 + 2 a3 + a4).
+        # ṗ = v and v̇ = (u1/m) R(Θ) e_z − g e_z + D1 do not depend on p or v, and u1, g, D1 are
+        # constant over the step, so RK4 reduces exactly to
+        #   p ← p + h v + h²/6 (a1 + a2 + a3),   v ← v + h/6 (a1 + 2 a2 + 2 a3 + a4),
+        # with a_i = k R(Θ_i) e_z + c, c = D1 − g e_z; the stages above hold R(Θ_i) e_z only.
         h6 = h / 6.0
         hh6 = h * h6
-        z = self.z + h * vz + hh6 * (az1 + az2 + az3)
-        vz = vz + h6 * (az1 + 2.0 * (az2 + az3) + az4)
+        kh6 = k * h6
+        khh6 = k * hh6
+        hh2 = 0.5 * h * h
+        cz = d1z - g
+        z = self.z + h * vz + khh6 * (az1 + az2 + az3) + hh2 * cz
+        vz = vz + kh6 * (az1 + 2.0 * (az2 + az3) + az4) + h * cz
         if z <= 0.0 and vz <= 0.0:
             # Touch-down: the floor absorbs the impact, the body comes to rest level.
-            self.x += h * vx + hh6 * (ax1 + ax2 + ax3)
-            self.y += h * vy + hh6 * (ay1 + ay2 + ay3)
+            self.x += h * vx + khh6 * (ax1 + ax2 + ax3) + hh2 * d1x
+            self.y += h * vy + khh6 * (ay1 + ay2 + ay3) + hh2 * d1y
             self.z = 0.0
             self.vx = self.vy = self.vz = 0.0
             self.ph = self.th = 0.0
@@ -231,11 +237,11 @@ class RigidBody:
             self.p = self.q = self.r = 0.0
             self.on_ground = True
             return
-        self.x += h * vx + hh6 * (ax1 + ax2 + ax3)
-        self.y += h * vy + hh6 * (ay1 + ay2 + ay3)
+        self.x += h * vx + khh6 * (ax1 + ax2 + ax3) + hh2 * d1x
+        self.y += h * vy + khh6 * (ay1 + ay2 + ay3) + hh2 * d1y
         self.z = z
-        self.vx = vx + h6 * (ax1 + 2.0 * (ax2 + ax3) + ax4)
-        self.vy = vy + h6 * (ay1 + 2.0 * (ay2 + ay3) + ay4)
+        self.vx = vx + kh6 * (ax1 + 2.0 * (ax2 + ax3) + ax4) + h * d1x
+        self.vy = vy + kh6 * (ay1 + 2.0 * (ay2 + ay3) + ay4) + h * d1y
         self.vz = vz
         self.ph = ph + h6 * (dph1 + 2.0 * (dph2 + dph3) + dph4)
         self.th = th + h6 * (dth1 + 2.0 * (dth2 + dth3) + dth4)
