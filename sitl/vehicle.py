@@ -77,10 +77,15 @@ class VirtualCrazyflie:
         est = self.estimator
         record = est.record if est.latency_ms else None
         extra = self._dist_active or self._drag is not None
-        t = self.t_ms
-        for _ in range(n_ms):
-            t += 1
-            self.t_ms = t
+        t0 = self.t_ms
+        if record is None and not extra:  # the common case, kept branch-free
+            for t in range(t0 + 1, t0 + n_ms + 1):
+                fw_tick(t)
+                motors_step()
+                body_step(h, motors.u1, motors.mx, motors.my, motors.mz)
+                self.t_ms = t
+            return
+        for t in range(t0 + 1, t0 + n_ms + 1):
             if record is not None:
                 record()
             fw_tick(t)
@@ -90,6 +95,7 @@ class VirtualCrazyflie:
                 body_step(h, motors.u1, motors.mx, motors.my, motors.mz, *d)
             else:
                 body_step(h, motors.u1, motors.mx, motors.my, motors.mz)
+            self.t_ms = t
 
     def _external(self, t_ms: int) -> tuple[float, ...]:
         """Disturbance at mid-step plus linear body drag, as (D1, D2)."""

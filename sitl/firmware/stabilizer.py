@@ -170,6 +170,17 @@ class Firmware:
     def tick(self, now: int) -> None:
         """One 1 kHz stabilizer iteration at tick ``now`` [ms since boot]."""
         self.now = now
+        if now & 1 and self.controller_id == CONTROLLER_ID_PID and self._pending_controller is None:
+            # Odd tick with the PID: nothing is scheduled (HL commander, power management and
+            # supervisor run on multiples of 10 and 40 ms) and the PID's outputs change only at
+            # 500 Hz (``control.thrust`` is copied from the same value), so the last PWM stands.
+            power = self.power
+            power.vbat_filtered += 0.01 * (self.pm.vbat - power.vbat_filtered)
+            if power.pwm is not self._pwm_sent:
+                self._set_pwm(power.pwm, now)
+            elif self._pwm_active:
+                self.last_motor_tick = now
+            return
         if self._pending_controller is not None:
             self._apply_controller()
         sup = self.supervisor
@@ -192,14 +203,6 @@ class Firmware:
         power = self.power
         power.vbat_filtered += 0.01 * (self.pm.vbat - power.vbat_filtered)
         if self.controller_id == CONTROLLER_ID_PID:
-            # The PID's outputs change only on even ticks (500 Hz; ``control.thrust`` is copied
-            # from the same value on odd ticks), so odd ticks keep the last PWM.
-            if now & 1:
-                if power.pwm is not self._pwm_sent:
-                    self._set_pwm(power.pwm, now)
-                elif self._pwm_active:
-                    self.last_motor_tick = now
-                return
             pid = self.pid
             est.update(now)
             pid.update(sp, est, now)
