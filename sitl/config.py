@@ -38,6 +38,8 @@ class SitlConfig:
     """Sensor/estimate noise scale: 0 = perfect state, 1 = nominal noise (README table)."""
     latency_ms: int = 0
     """State-estimate latency [ms] (the controller sees the state this much late)."""
+    gyro_lpf_hz: float = 0.0
+    """Gyro low-pass cutoff [Hz] (firmware: 80); 0 = unfiltered."""
     x0: float = 0.0
     y0: float = 0.0
     z0: float = 0.0
@@ -159,6 +161,7 @@ OPTIONS: dict[str, tuple[str, str, Callable[[object], object], str]] = {
     "dist_channels": ("top", "dist_channels", _channels, "comma list of x,y,z,roll,pitch,yaw"),
     "noise": ("top", "noise", _bool_or_float, "sensor noise scale (0 = perfect state)"),
     "latency_ms": ("top", "latency_ms", lambda v: int(v), "estimate latency [ms]"),  # type: ignore[arg-type]
+    "gyro_lpf": ("top", "gyro_lpf_hz", _bool_or_float, "gyro Butterworth cutoff [Hz] (80 = firmware)"),
     "x0": ("top", "x0", float, "initial x [m]"),
     "y0": ("top", "y0", float, "initial y [m]"),
     "z0": ("top", "z0", float, "initial z [m] (> 0: start in the air)"),

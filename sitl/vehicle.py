@@ -44,7 +44,7 @@ class VirtualCrazyflie:
         self.battery = Battery(m)
         self.motors = Motors(m, self._h, self.battery.vbat)
         self.router = CrtpRouter()
-        self.estimator = Estimator(self.body, m.g, cfg.noise, cfg.latency_ms, cfg.seed)
+        self.estimator = Estimator(self.body, m.g, cfg.noise, cfg.latency_ms, cfg.seed, cfg.gyro_lpf_hz)
         self.firmware = Firmware(m, self.body, self.motors, self.battery, self.router,
                                  self.estimator, oot_controller)
         self.log = self.firmware.log
@@ -75,7 +75,7 @@ class VirtualCrazyflie:
         body_step = body.step
         h = self._h
         est = self.estimator
-        record = est.record if est.latency_ms else None
+        record = est.record if est.needs_record else None
         extra = self._dist_active or self._drag is not None
         t0 = self.t_ms
         if record is None and not extra:  # the common case, kept branch-free

@@ -4,7 +4,9 @@ By default the estimate is the true rigid-body state (a perfect estimator). Opti
 
 * ``noise`` scale s ≥ 0: white Gaussian noise with σ = s × (position 5 mm, velocity 0.02 m/s,
   roll/pitch 0.2°, yaw 0.5°, gyro 0.5 °/s, accelerometer 0.01 g);
-* ``latency_ms``: the estimate and IMU lag the truth by that many ticks.
+* ``latency_ms``: the estimate and IMU lag the truth by that many ticks;
+* ``gyro_lpf_hz``: the gyro goes through the firmware's 2nd-order Butterworth at 1 kHz
+  (FW ``sensors_mpu9250_lps25h.c``: 80 Hz), which adds rate-loop lag.
 
 Firmware conventions: attitude in degrees with the legacy pitch sign (``pitch`` = −θ), yaw
 wrapped to ±180°; ``gyro_*`` right-handed body rates [deg/s]; ``acc_*`` body specific force [g];
@@ -19,6 +21,7 @@ from collections import deque
 
 from cfctl.units import quaternion_from_euler
 from sitl.dynamics import RigidBody
+from sitl.firmware.pid import Lpf2p
 
 RAD2DEG = 180.0 / math.pi
 NOISE_SIGMA = {"pos": 0.005, "vel": 0.02, "rp": 0.2, "yaw": 0.5, "gyro": 0.5, "acc": 0.01}
@@ -50,13 +53,16 @@ class Estimator:
     """Firmware-unit view of the vehicle, refreshed at most once per tick."""
 
     def __init__(self, body: RigidBody, g: float, noise: float = 0.0, latency_ms: int = 0,
-                 seed: int = 0) -> None:
+                 seed: int = 0, gyro_lpf_hz: float = 0.0) -> None:
         self._body = body
         self._g = g
         self.noise = noise
         self.latency_ms = latency_ms
         self._rng = random.Random(seed ^ 0x5EED)
         self._hist: deque = deque(maxlen=latency_ms + 1)
+        self._lpf = tuple(Lpf2p(1000.0, gyro_lpf_hz) for _ in range(3)) if gyro_lpf_hz > 0 else None
+        self.needs_record = bool(latency_ms) or self._lpf is not None
+        """True when `record` must run every tick (latency buffer or gyro filter)."""
         self.d1 = (0.0, 0.0, 0.0)
         """Disturbance D1 of the current tick [m/s²] (set by the vehicle)."""
         self.tick = -1
@@ -70,14 +76,18 @@ class Estimator:
         """Store this tick's truth (needed every tick only when latency is simulated)."""
         b = self._body
         sf = specific_force(b, self.d1, self._g) if self.latency_ms else None
-        self._hist.append((b.x, b.y, b.z, b.vx, b.vy, b.vz, b.ph, b.th, b.ps, b.p, b.q, b.r, sf))
+        p, q, r = b.p, b.q, b.r
+        if self._lpf is not None:
+            fx, fy, fz = self._lpf
+            p, q, r = fx.apply(p), fy.apply(q), fz.apply(r)
+        self._hist.append((b.x, b.y, b.z, b.vx, b.vy, b.vz, b.ph, b.th, b.ps, p, q, r, sf))
 
     def update(self, tick: int) -> None:
         """Refresh the estimate for ``tick`` (no-op if already done)."""
         if tick == self.tick:
             return
         self.tick = tick
-        if self.latency_ms and self._hist:
+        if self.needs_record and self._hist:
             s = self._hist[0]
         else:
             b = self._body

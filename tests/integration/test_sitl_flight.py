@@ -178,3 +178,14 @@ def test_high_level_takeoff_and_land():
     assert v.true_state().z < 0.02
     assert [v.log.get(f"motor.m{i}") for i in range(1, 5)] == [0, 0, 0, 0]
     assert v.firmware.hl.state == 0  # IDLE after landing
+
+
+def test_gyro_filter_delays_the_rate_and_the_pid_still_hovers():
+    link = SitlLink("sitl://?gyro_lpf=80")
+    v = link.vehicle
+    v.body.set_state(z=1.0, r=1.0, on_ground=False)
+    v.step(2)
+    assert 0.0 < v.log.get("gyro.z") < math.degrees(1.0) * 0.2  # the 80 Hz filter is still rising
+    link = SitlLink("sitl://?gyro_lpf=80")
+    fly_position(link, 4.0, lambda t: (0.0, 0.0, 0.25))
+    assert abs(link.state().z_m - 0.25) < 0.03

@@ -54,3 +54,4 @@ def test_latency_delays_the_estimate():
     v2 = VirtualCrazyflie(SitlConfig.from_uri("sitl://?z0=3"))
     v2.step(180)  # what the firmware without latency saw 20 ms earlier
     assert z_est == v2.log.get("stateEstimate.z") and z_est > z_now
+
