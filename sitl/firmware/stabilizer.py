@@ -88,7 +88,8 @@ class Firmware:
         self.last_motor_tick: int | None = None
         self._pwm_sent: tuple[int, int, int, int] | None = None
         self._pwm_active = False
-        self.hl_enabled = 1
+        self.en_high_level = 1
+        """``commander.enHighLevel``: deprecated, stored but without effect (as in the firmware)."""
         router.register(3, self.rpyt.handle)
         router.register(6, self.localization.handle)
         router.register(7, self.generic.handle)
@@ -189,8 +190,7 @@ class Firmware:
             motors = self.motors
             motors.set_vbat(self.pm.update(now, motors.u1))
             if sup.can_fly:
-                if self.hl_enabled:
-                    self.hl.update()
+                self.hl.update()
             else:
                 self.hl.block()
         sp = self.commander.setpoint if sup.can_fly else NULL_SETPOINT
