@@ -138,7 +138,13 @@ class Supervisor:
         elif s == READY_TO_FLY:
             if e:
                 new = EXCEPT_FREE_FALL
-            elif t or now - self._armed_since > self.preflight_timeout_ms or not self.armed:
+            elif now - self._armed_since > self.preflight_timeout_ms and not self.is_flying:
+                # pre-flight timeout disarms; with auto-arming the system re-arms at once
+                self.armed = False
+                if self.auto_arm:
+                    self._arm(now)
+                new = PRE_FLIGHT_NOT_PASSED
+            elif t or not self.armed:
                 new = PRE_FLIGHT_NOT_PASSED
             elif self.is_flying:
                 new = FLYING

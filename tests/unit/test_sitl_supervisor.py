@@ -87,3 +87,11 @@ def test_info_queries_over_cflib(cmd, bit):
     router = link.vehicle.router
     router.receive(0x9C, bytes((cmd,)))  # single-bit query (cflib itself only asks 0x0C)
     assert router.drain() == [(0x9C, bytes((cmd | 0x80, (info >> bit) & 1)))]
+
+
+def test_preflight_timeout_rearms_and_flight_is_still_possible():
+    s, _ = _sup()
+    _run(s, 40, 31000, motors=False)
+    _run(s, 31000, 31400, motors=False)
+    assert s.state == sv.READY_TO_FLY and s.armed
+    assert sum(1 for _, a, b in s.transitions if (a, b) == (sv.READY_TO_FLY, sv.PRE_FLIGHT_NOT_PASSED)) == 1
