@@ -48,6 +48,22 @@ def _poly7(p0: float, v0: float, a0: float, p1: float, T: float) -> tuple[float,
     return (c0, c1, c2, 0.0, c4, c5, c6, c7)
 
 
+def _derivative_tables(c: tuple[float, ...], T: float) -> tuple[tuple[float, ...], ...]:
+    """Coefficients (in τ) of p, dp/dt, d²p/dt², d³p/dt³ for a normalised-time polynomial."""
+    p = tuple(c)
+    v = tuple(k * c[k] / T for k in range(1, 8))
+    a = tuple(k * (k - 1) * c[k] / (T * T) for k in range(2, 8))
+    j = tuple(k * (k - 1) * (k - 2) * c[k] / (T * T * T) for k in range(3, 8))
+    return p, v, a, j
+
+
+def _horner(c: tuple[float, ...], tau: float) -> float:
+    out = 0.0
+    for ck in reversed(c):
+        out = out * tau + ck
+    return out
+
+
 @dataclass(frozen=True)
 class Piece:
     """One polynomial piece for x, y, z, yaw over ``duration`` [s] from ``t0`` [s]."""
@@ -55,29 +71,27 @@ class Piece:
     t0: float
     duration: float
     coeffs: tuple[tuple[float, ...], ...]
-    """Four coefficient tuples (x, y, z, yaw [rad]) in normalised time."""
+    """Four coefficient tuples (x, y, z, yaw [rad]) in normalised time τ = (t − t0)/duration."""
     linear: bool = False
 
-    def eval(self, t: float) -> tuple[tuple[float, float, float, float], ...]:
-        """(pos, vel, acc, jerk) 4-tuples (x, y, z, yaw) at absolute time ``t`` [s]."""
+    def __post_init__(self) -> None:
         T = self.duration
-        tau = 0.0 if T <= 0 else min(max((t - self.t0) / T, 0.0), 1.0)
-        out = []
-        for c in self.coeffs:
-            p = v = a = j = 0.0
-            for k in range(7, -1, -1):
-                p = p * tau + c[k]
-            for k in range(7, 0, -1):
-                v = v * tau + k * c[k]
-            for k in range(7, 1, -1):
-                a = a * tau + k * (k - 1) * c[k]
-            for k in range(7, 2, -1):
-                j = j * tau + k * (k - 1) * (k - 2) * c[k]
-            if T > 0 and tau < 1.0:
-                out.append((p, v / T, a / (T * T), j / (T * T * T)))
-            else:
-                out.append((p, 0.0, 0.0, 0.0))
-        return tuple(zip(*out, strict=True))  # type: ignore[return-value]
+        object.__setattr__(self, "_tables", tuple(_derivative_tables(c, T) for c in self.coeffs))
+        end = tuple(sum(c) for c in self.coeffs)
+        zero = (0.0, 0.0, 0.0, 0.0)
+        object.__setattr__(self, "_final", (end, zero, zero, zero))
+
+    def eval(self, t: float) -> tuple[tuple[float, float, float, float], ...]:
+        """(pos, vel, acc, jerk) 4-tuples (x, y, z, yaw) at absolute time ``t`` [s]; after the
+        end the final point at rest."""
+        T = self.duration
+        tau = (t - self.t0) / T
+        if tau >= 1.0:
+            return self._final  # type: ignore[attr-defined]
+        if tau < 0.0:
+            tau = 0.0
+        rows = [[_horner(tab, tau) for tab in tabs] for tabs in self._tables]  # type: ignore[attr-defined]
+        return tuple(zip(*rows, strict=True))  # type: ignore[return-value]
 
     def finished(self, t: float) -> bool:
         return t >= self.t0 + self.duration

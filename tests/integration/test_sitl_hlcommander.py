@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import math
 import struct
+
+import pytest
 
 from sitl.firmware import hlcommander as hl
 from sitl.firmware import supervisor as sv
@@ -55,3 +58,17 @@ def test_low_battery_only_signals():
     v = link.vehicle
     assert v.log.get("pm.vbat") < 3.2 and v.log.get("pm.state") == 3
     assert v.log.get("pm.batteryLevel") == 0 and v.supervisor.can_fly
+
+
+def test_seventh_order_piece_meets_its_boundary_conditions():
+    start = ((0.1, -0.2, 0.0, 3.0), (0.5, 0.0, -0.1, 0.2), (1.0, -0.5, 0.0, 0.0))
+    piece = hl.plan(2.0, start, (1.0, 1.0, 0.5, -3.0), 1.5)
+    p0, v0, a0, j0 = piece.eval(2.0)
+    assert p0 == pytest.approx(start[0]) and v0 == pytest.approx(start[1])
+    assert a0 == pytest.approx(start[2]) and j0 == pytest.approx((0.0,) * 4, abs=1e-12)
+    eps = 1e-9
+    p1, v1, a1, j1 = piece.eval(3.5 - eps)
+    # yaw goes the short way: 3.0 → −3.0 rad is +0.28 rad, not −6 rad
+    assert p1 == pytest.approx((1.0, 1.0, 0.5, 3.0 + (2 * math.pi - 6.0)), abs=1e-6)
+    assert v1 == pytest.approx((0.0,) * 4, abs=1e-6) and a1 == pytest.approx((0.0,) * 4, abs=1e-4)
+    assert piece.eval(10.0)[1] == (0.0, 0.0, 0.0, 0.0)
