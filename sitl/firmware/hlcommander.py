@@ -159,7 +159,8 @@ class HighLevelCommander:
         if self.state == LANDING and self.piece is not None and self.piece.finished(t):
             self.stop()
         if self.state == IDLE or self.piece is None:
-            self.tell_state()
+            # The firmware also copies the estimate into its last setpoint here every cycle; the
+            # only reader (go_to from IDLE) does that copy itself, so it is skipped.
             self._cmd.submit(PRIORITY_HIGHLEVEL)
             return
         pos, vel, acc, jerk = self.piece.eval(t)
