@@ -17,7 +17,10 @@ disturbances are sampled at the step rate). `derivatives` is the plain reference
 `RigidBody.step` is the same RK4 written out in scalar locals for speed (the SITL hot path).
 
 Ground: the floor is z = 0. A body at or below it whose net vertical acceleration is not
-upwards rests there (z = 0, level, all velocities zero); it lifts off as soon as thrust exceeds
+upwards rests there (z = 0, all velocities zero): on its feet (level) if it touched down tilted
+less than 60°, otherwise on its side (φ = ±90°) or upside down (φ = 180°) — where it stays, as a
+crashed Crazyflie does, until moved with `RigidBody.set_state`; upright it lifts off as soon as
+thrust exceeds
 weight.
 """
 
@@ -227,12 +230,19 @@ class RigidBody:
         z = self.z + h * vz + khh6 * (az1 + az2 + az3) + hh2 * cz
         vz = vz + kh6 * (az1 + 2.0 * (az2 + az3) + az4) + h * cz
         if z <= 0.0 and vz <= 0.0:
-            # Touch-down: the floor absorbs the impact, the body comes to rest level.
+            # Touch-down: the floor absorbs the impact; the body settles on its feet, side or back.
             self.x += h * vx + khh6 * (ax1 + ax2 + ax3) + hh2 * d1x
             self.y += h * vy + khh6 * (ay1 + ay2 + ay3) + hh2 * d1y
             self.z = 0.0
             self.vx = self.vy = self.vz = 0.0
-            self.ph = self.th = 0.0
+            up = math.cos(ph) * math.cos(th)
+            if up >= 0.5:
+                self.ph = 0.0
+            elif up >= -0.5:
+                self.ph = math.copysign(0.5 * math.pi, math.sin(ph) if abs(math.sin(ph)) > 1e-9 else 1.0)
+            else:
+                self.ph = math.pi
+            self.th = 0.0
             self.ps = ps + h6 * (dps1 + 2.0 * (dps2 + dps3) + dps4)
             self.p = self.q = self.r = 0.0
             self.on_ground = True

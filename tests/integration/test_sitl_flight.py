@@ -189,3 +189,29 @@ def test_gyro_filter_delays_the_rate_and_the_pid_still_hovers():
     link = SitlLink("sitl://?gyro_lpf=80")
     fly_position(link, 4.0, lambda t: (0.0, 0.0, 0.25))
     assert abs(link.state().z_m - 0.25) < 0.03
+
+
+def test_flip_crash_is_detected_from_the_accelerometer():
+    """Commanded roll of 150°: the vehicle falls, lands on its back, the supervisor reads
+    acc.z ≈ −1 g and declares it tumbled → Crashed (motors off); recovery only once upright."""
+    link = _hover_link()
+    v = link.vehicle
+    hover = 0.029 * 9.81
+    link.send_attitude(AttitudeCommand(0.0, 0.0, 0.0, 0.0))  # unlock RPYT thrust
+    for _ in range(150):
+        link.send_attitude(AttitudeCommand(math.radians(150.0), 0.0, 0.0, hover))
+        link.sleep_until(link.now() + DT)
+        if v.supervisor.state == sv.CRASHED:
+            break
+    assert v.supervisor.state == sv.CRASHED
+    assert v.true_state().on_ground and v.log.get("acc.z") < -0.9
+    assert [v.log.get(f"motor.m{i}") for i in range(1, 5)] == [0, 0, 0, 0]
+    link.cf.supervisor.send_crash_recovery_request()
+    link.sleep_until(link.now() + 0.2)
+    assert v.supervisor.state == sv.CRASHED  # still upside down
+    v.body.set_state(roll=0.0, on_ground=True)  # someone puts it back on its feet
+    link.sleep_until(link.now() + 0.2)
+    link.cf.supervisor.send_crash_recovery_request()
+    link.sleep_until(link.now() + 0.3)
+    # flyable again (the 2 s "is flying" hysteresis may still count the crash's motor run)
+    assert v.supervisor.can_fly and not v.supervisor.crashed and v.supervisor.armed
