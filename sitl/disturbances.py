@@ -27,6 +27,9 @@ def channel_mask(names: tuple[str, ...]) -> tuple[float, ...]:
 class Disturbance:
     """Base: no disturbance."""
 
+    active = False
+    """False only for the zero disturbance (the vehicle then skips sampling)."""
+
     def sample(self, t_s: float) -> Sample | None:
         return None
 
@@ -34,6 +37,8 @@ class Disturbance:
 @dataclass(frozen=True)
 class Constant(Disturbance):
     """A constant D1/D2 on the selected channels."""
+
+    active = True
 
     values: Sample
 
@@ -44,6 +49,8 @@ class Constant(Disturbance):
 @dataclass(frozen=True)
 class Sinusoid(Disturbance):
     """d_i = amplitude · sin(ω t) on the selected channels. The paper's: 0.5 sin(2t) on all six."""
+
+    active = True
 
     amplitude: float = 0.5
     omega_radps: float = 2.0
@@ -61,6 +68,8 @@ class Gusts(Disturbance):
     Gusts start as a Poisson process of ``rate_hz``, each lasts ``duration_s`` and peaks at a
     uniformly drawn fraction of ``amplitude`` with a random sign per channel.
     """
+
+    active = True
 
     def __init__(self, amplitude: float, mask: tuple[float, ...], seed: int,
                  rate_hz: float = 0.5, duration_s: float = 1.0) -> None:
@@ -86,6 +95,8 @@ class Gusts(Disturbance):
 
 class WhiteNoise(Disturbance):
     """Zero-mean Gaussian noise of standard deviation ``sigma`` per selected channel, per sample."""
+
+    active = True
 
     def __init__(self, sigma: float, mask: tuple[float, ...], seed: int) -> None:
         self._rng = random.Random(seed)

@@ -51,7 +51,7 @@ class VirtualCrazyflie:
         self.params = self.firmware.params
         self.supervisor = self.firmware.supervisor
         self.disturbance = cfg.make_disturbance()
-        self._dist_active = self.disturbance.sample(0.0) is not None
+        self._dist_active = self.disturbance.active
         cx, cy, cz = m.drag_n_per_mps
         self._drag = (cx / m.mass_kg, cy / m.mass_kg, cz / m.mass_kg) if (cx or cy or cz) else None
         self.d = (0.0,) * 6
