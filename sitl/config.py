@@ -14,7 +14,7 @@ from urllib.parse import parse_qsl, urlsplit
 
 from cfctl.errors import InputError
 from sitl.disturbances import CHANNELS, KINDS, Disturbance, make_disturbance
-from sitl.model import PROP_21_PLUS, PROP_LEGACY, ModelParams, ThrustMode
+from sitl.model import PROP_21_PLUS, PROP_LEGACY, ModelParams, PropCurve, ThrustMode
 
 DRAG_DM_L250 = (0.01472, 0.01472, 0.01278)
 """Linear body drag [N/(m/s)] identified in flight for a CF2.x with legacy props (DM L250)."""
@@ -135,6 +135,8 @@ def _channels(v: object) -> tuple[str, ...]:
 
 
 def _prop(v: object) -> object:
+    if isinstance(v, PropCurve):
+        return v
     s = str(v)
     if s in ("2.1+", "21plus", "plus"):
         return PROP_21_PLUS
@@ -174,7 +176,8 @@ OPTIONS: dict[str, tuple[str, str, Callable[[object], object], str]] = {
     "tau": ("model", "motor_tau_s", float, "motor lag time constant [s] (0 = none)"),
     "tau_down": ("model", "motor_tau_down_s", float, "spin-down time constant [s]"),
     "yaw_ratio": ("model", "yaw_torque_ratio_m", _positive, "yaw torque / thrust [m]"),
-    "thrust_map": ("model", "thrust_mode", lambda v: ThrustMode(str(v)), "legacy|matched|ideal"),
+    "thrust_map": ("model", "thrust_mode", lambda v: v if isinstance(v, ThrustMode) else ThrustMode(str(v)),
+                   "legacy|matched|ideal"),
     "fw_prop": ("model", "firmware_prop", _prop, "firmware compensation curve: 2.1+|legacy"),
     "pwm_bits": ("model", "pwm_bits", lambda v: int(v), "PWM resolution (8, or 16 = off)"),  # type: ignore[arg-type]
     "r_int": ("model", "battery_r_int_ohm", float, "battery internal resistance [Ω]"),
