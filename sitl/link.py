@@ -10,8 +10,10 @@ block's requested log type, optionally delayed, and turned into a `State` by the
 `state_from_log` a radio flight uses.
 
 Options: ``SitlLink(uri, *, onboard_controller=None, config=None, telemetry_latency_ms=0,
-blocks=TELEMETRY_BLOCKS, **uri_options)`` — ``onboard_controller`` is an `OotController` to
-install, ``config`` a base `SitlConfig` (the URI's options and ``uri_options`` apply on top).
+blocks=TELEMETRY_BLOCKS, host_thrust_map=DEFAULT_THRUST_MAP, **uri_options)`` —
+``onboard_controller`` is an `OotController` to install, ``config`` a base `SitlConfig` (the
+URI's options and ``uri_options`` — any `sitl.config.OPTIONS` name, e.g. ``thrust_map="ideal"``
+— apply on top), ``host_thrust_map`` the N → command map `CommandSender` uses for RPYT thrust.
 """
 
 from __future__ import annotations
@@ -138,7 +140,7 @@ class SitlLink:
     def __init__(self, uri: str = "sitl://", *, onboard_controller: OotController | None = None,
                  config: SitlConfig | None = None, telemetry_latency_ms: int = 0,
                  blocks: tuple[LogBlock, ...] = TELEMETRY_BLOCKS,
-                 thrust_map: units.ThrustMap = units.DEFAULT_THRUST_MAP, **uri_options) -> None:
+                 host_thrust_map: units.ThrustMap = units.DEFAULT_THRUST_MAP, **uri_options) -> None:
         self.uri = uri
         cfg = SitlConfig.from_uri(uri)
         if config is not None:
@@ -160,7 +162,7 @@ class SitlLink:
         self.blocks = blocks
         self.telemetry_latency_ms = int(telemetry_latency_ms)
         self._cf = _Loopback(self.vehicle)
-        self._sender = CommandSender(self._cf, thrust_map)
+        self._sender = CommandSender(self._cf, host_thrust_map)
         self._t0 = self.vehicle.t_ms
         self._due = [self._t0 for _ in blocks]
         fw = self.vehicle.firmware

@@ -64,3 +64,12 @@ def test_close_sends_stop_and_refuses_further_use():
 def test_options_override_the_uri():
     link = SitlLink("sitl://?mass=0.03", tau=0.05)
     assert link.config.model.mass_kg == 0.03 and link.config.model.motor_tau_s == 0.05
+
+
+def test_keyword_options_reach_the_vehicle_config():
+    from sitl.model import ThrustMode
+
+    link = SitlLink("sitl://", thrust_map="matched")
+    assert link.config.model.thrust_mode is ThrustMode.MATCHED
+    link = SitlLink("sitl://", thrust_map=ThrustMode.IDEAL)
+    assert link.config.model.thrust_mode is ThrustMode.IDEAL
