@@ -188,3 +188,29 @@ def test_log_types_follow_the_firmware():
     assert 3.9 < v.log.get("pm.vbat") < 4.25
     vbat32 = struct.unpack("<f", struct.pack("<f", v.log.get("pm.vbat")))[0]
     assert v.log.get("pm.vbatMV") == int(vbat32 * 1000)
+
+
+def test_pid_resets_on_zero_thrust_and_on_mode_change_and_uses_legacy_pitch_rate():
+    from sitl.firmware.pid import PidController
+    from sitl.firmware.types import Attitude, Setpoint, Vec3, mode_of
+
+    class Est:
+        x = y = z = vx = vy = vz = 0.0
+        roll = pitch = yaw = 0.0
+        gyro_x = gyro_z = 0.0
+        gyro_y = 10.0  # right-handed +10 °/s = nose going down
+
+    pid, est = PidController(), Est()
+    att = Setpoint(attitude=Attitude(5.0, 0.0, 0.0), thrust=30000.0, mode=mode_of(0, 0, 0, 1, 1, 2, 0))
+    for tick in range(2, 40, 2):
+        pid.update(att, est, tick)
+    assert pid.pid_roll.integ > 0.1 and pid.roll_rate.integ > 0.5
+    assert pid.pitch_rate.prev_measured == -10.0  # the rate loop measures −gyro.y
+    assert pid.pitch > 0  # … and answers a nose-down rate with a legacy nose-up command
+    pos = Setpoint(position=Vec3(0.0, 0.0, 1.0), mode=mode_of(1, 1, 1, 0, 0, 1, 0))
+    pid.update(pos, est, 40)  # mode change: everything restarts from zero
+    # (one 2 ms integration step after the reset)
+    assert abs(pid.pid_roll.integ) <= 0.002 * 25 and abs(pid.roll_rate.integ) < 0.5
+    pid.update(Setpoint(attitude=Attitude(5.0, 0.0, 0.0), thrust=0.0, mode=att.mode), est, 42)
+    assert (pid.roll, pid.pitch, pid.yaw, pid.thrust) == (0, 0, 0, 0.0)
+    assert pid.pid_roll.integ == 0.0 and pid.roll_rate.integ == 0.0 and pid.vel_z.integ == 0.0
