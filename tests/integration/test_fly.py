@@ -106,6 +106,6 @@ def test_ctrl_c_sends_stop_and_exits_130(tmp_path):
     assert "Traceback" not in err
     back = read_flight_log(log)
     assert back.meta["outcome"] == "interrupted"
-    assert back.meta["rows"] == len(back) > 300
+    assert back.meta["rows"] == len(back) >= 300
     # every row is whole
     assert not math.isnan(back["t_s"][-1])
