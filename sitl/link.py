@@ -31,8 +31,8 @@ from cflib.crtp.crtpstack import CRTPPacket
 
 from cfctl import units
 from cfctl.errors import LinkError
-from cfctl.link.base import AttitudeCommand, FullStateSetpoint, LinkHealth, State
-from cfctl.link.commands import CommandSender
+from cfctl.link.base import LinkHealth, State
+from cfctl.link.commands import CommandLinkMixin, CommandSender
 from cfctl.link.telemetry import TELEMETRY_BLOCKS, LogBlock, check_radio_budget, state_from_log
 from sitl.config import SitlConfig
 from sitl.firmware.oot import OotController
@@ -134,7 +134,7 @@ class _Loopback:
                 cb(pk)
 
 
-class SitlLink:
+class SitlLink(CommandLinkMixin):
     """In-process, lock-step link to a `VirtualCrazyflie` (URI ``sitl://?…``)."""
 
     def __init__(self, uri: str = "sitl://", *, onboard_controller: OotController | None = None,
@@ -244,54 +244,6 @@ class SitlLink:
     def _check(self) -> None:
         if self._closed:
             raise LinkError(f"{self.uri}: link is closed")
-
-    def send_attitude(self, cmd: AttitudeCommand) -> None:
-        self._check()
-        self._sender.send_attitude(cmd)
-
-    def send_full_state(self, sp: FullStateSetpoint) -> None:
-        self._check()
-        self._sender.send_full_state(sp)
-
-    def send_position(self, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> None:
-        self._check()
-        self._sender.send_position(x_m, y_m, z_m, yaw_rad)
-
-    def send_stop(self) -> None:
-        self._check()
-        self._sender.send_stop()
-
-    def notify_setpoint_stop(self) -> None:
-        self._check()
-        self._sender.notify_setpoint_stop()
-
-    def takeoff(self, height_m: float, duration_s: float) -> None:
-        self._check()
-        self._sender.takeoff(height_m, duration_s)
-
-    def land(self, height_m: float, duration_s: float) -> None:
-        self._check()
-        self._sender.land(height_m, duration_s)
-
-    def go_to(self, x_m: float, y_m: float, z_m: float, yaw_rad: float, duration_s: float) -> None:
-        self._check()
-        self._sender.go_to(x_m, y_m, z_m, yaw_rad, duration_s)
-
-    def hl_stop(self) -> None:
-        self._check()
-        self._sender.hl_stop()
-
-    def arm(self, armed: bool = True) -> None:
-        self._check()
-        self._sender.arm(armed)
-
-    def emergency_stop(self) -> None:
-        self._check()
-        self._sender.emergency_stop()
-
-    def kick_emergency_watchdog(self) -> None:
-        self._check()
-        self._sender.kick_emergency_watchdog()
 
     def supervisor_info(self) -> int:
         """The supervisor bitfield now, as a port-9 state query answers it.

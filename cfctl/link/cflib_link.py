@@ -22,8 +22,8 @@ from collections import deque
 
 from cfctl import units
 from cfctl.errors import LinkError
-from cfctl.link.base import AttitudeCommand, FullStateSetpoint, LinkHealth, State
-from cfctl.link.commands import CommandSender
+from cfctl.link.base import LinkHealth, State
+from cfctl.link.commands import CommandLinkMixin, CommandSender
 from cfctl.link.telemetry import TELEMETRY_BLOCKS, LogBlock, check_radio_budget, state_from_log
 
 logger = logging.getLogger("cfctl.link")
@@ -94,7 +94,7 @@ class _RateMeter:
             self._times.popleft()
 
 
-class CflibLink:
+class CflibLink(CommandLinkMixin):
     """A Crazyflie reached through cflib.
 
     Args:
@@ -300,21 +300,6 @@ class CflibLink:
     def _sent(self) -> None:
         self._tx.mark(self.now())
 
-    def send_attitude(self, cmd: AttitudeCommand) -> None:
-        self._check()
-        self._sender.send_attitude(cmd)
-        self._sent()
-
-    def send_full_state(self, sp: FullStateSetpoint) -> None:
-        self._check()
-        self._sender.send_full_state(sp)
-        self._sent()
-
-    def send_position(self, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> None:
-        self._check()
-        self._sender.send_position(x_m, y_m, z_m, yaw_rad)
-        self._sent()
-
     def send_stop(self) -> None:
         """Motors off. Best effort even on a lost link (the uplink may still work); never raises
         there, only once the link is closed."""
@@ -326,39 +311,6 @@ class CflibLink:
                 self._sent()
         except Exception:  # a dead socket: nothing more can be done from here
             pass
-
-    def notify_setpoint_stop(self) -> None:
-        self._check()
-        self._sender.notify_setpoint_stop()
-        self._sent()
-
-    def takeoff(self, height_m: float, duration_s: float) -> None:
-        self._check()
-        self._sender.takeoff(height_m, duration_s)
-
-    def land(self, height_m: float, duration_s: float) -> None:
-        self._check()
-        self._sender.land(height_m, duration_s)
-
-    def go_to(self, x_m: float, y_m: float, z_m: float, yaw_rad: float, duration_s: float) -> None:
-        self._check()
-        self._sender.go_to(x_m, y_m, z_m, yaw_rad, duration_s)
-
-    def hl_stop(self) -> None:
-        self._check()
-        self._sender.hl_stop()
-
-    def arm(self, armed: bool = True) -> None:
-        self._check()
-        self._sender.arm(armed)
-
-    def emergency_stop(self) -> None:
-        self._check()
-        self._sender.emergency_stop()
-
-    def kick_emergency_watchdog(self) -> None:
-        self._check()
-        self._sender.kick_emergency_watchdog()
 
     def supervisor_info(self) -> int:
         """The supervisor bitfield, queried now over port 9 (cflib ``read_bitfield``)."""

@@ -66,3 +66,72 @@ class CommandSender:
 
     def kick_emergency_watchdog(self) -> None:
         self._cf.supervisor.send_emergency_stop_watchdog()
+
+
+class CommandLinkMixin:
+    """The `Link` command methods of a backend that owns a `CommandSender` as ``_sender``.
+
+    The backend provides ``_check()`` (raise if the link is unusable) and may override
+    ``_sent()`` to count setpoint packets.
+    """
+
+    _sender: CommandSender
+
+    def _check(self) -> None:
+        raise NotImplementedError
+
+    def _sent(self) -> None:
+        """Called after every setpoint packet."""
+
+    def send_attitude(self, cmd: AttitudeCommand) -> None:
+        self._check()
+        self._sender.send_attitude(cmd)
+        self._sent()
+
+    def send_full_state(self, sp: FullStateSetpoint) -> None:
+        self._check()
+        self._sender.send_full_state(sp)
+        self._sent()
+
+    def send_position(self, x_m: float, y_m: float, z_m: float, yaw_rad: float) -> None:
+        self._check()
+        self._sender.send_position(x_m, y_m, z_m, yaw_rad)
+        self._sent()
+
+    def send_stop(self) -> None:
+        self._check()
+        self._sender.send_stop()
+        self._sent()
+
+    def notify_setpoint_stop(self) -> None:
+        self._check()
+        self._sender.notify_setpoint_stop()
+        self._sent()
+
+    def takeoff(self, height_m: float, duration_s: float) -> None:
+        self._check()
+        self._sender.takeoff(height_m, duration_s)
+
+    def land(self, height_m: float, duration_s: float) -> None:
+        self._check()
+        self._sender.land(height_m, duration_s)
+
+    def go_to(self, x_m: float, y_m: float, z_m: float, yaw_rad: float, duration_s: float) -> None:
+        self._check()
+        self._sender.go_to(x_m, y_m, z_m, yaw_rad, duration_s)
+
+    def hl_stop(self) -> None:
+        self._check()
+        self._sender.hl_stop()
+
+    def arm(self, armed: bool = True) -> None:
+        self._check()
+        self._sender.arm(armed)
+
+    def emergency_stop(self) -> None:
+        self._check()
+        self._sender.emergency_stop()
+
+    def kick_emergency_watchdog(self) -> None:
+        self._check()
+        self._sender.kick_emergency_watchdog()
