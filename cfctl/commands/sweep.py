@@ -33,7 +33,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=1000.0, help="control and RK4 rate [Hz] (default 1000)")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument("--out", default=None, metavar="DIR",
-                   help="write summary.json, settling.npz and settling_hist.png there")
+                   help="write summary.json, settling.npz and the figures (settling_hist.png, "
+                        "settling_vs_initial.png) there")
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
     p.add_argument("--engine", choices=ENGINES, default="process",
                    help="process (default, concurrent.futures); dask or ray if installed")
