@@ -105,3 +105,27 @@ def test_optional_engines_fail_clearly_when_missing(capsys):
         pass
     assert main(["sweep", "--n", "2", "--duration", "0.1", "--engine", "dask"]) == 2
     assert "Dask is not installed" in capsys.readouterr().err
+
+
+def test_dask_path_with_a_stand_in_module(monkeypatch):
+    """The chunks go through dask.delayed/dask.compute when ``engine="dask"``."""
+    import sys
+    import types
+
+    calls = []
+    fake = types.ModuleType("dask")
+
+    def delayed(fn):
+        def wrap(*a):
+            calls.append(a[1:])
+            return lambda: fn(*a)
+        return wrap
+
+    fake.delayed = delayed
+    fake.compute = lambda *tasks: tuple(t() for t in tasks)
+    monkeypatch.setitem(sys.modules, "dask", fake)
+    cfg = _cfg(n=10, duration=0.3)
+    res = run_sweep(cfg, workers=2, chunk=3, engine="dask")
+    assert res.ep0.size == 10 and len(calls) >= 2
+    ref = run_sweep(cfg, workers=1)
+    np.testing.assert_array_equal(res.pos_settle, ref.pos_settle)
