@@ -53,10 +53,13 @@ def software_versions() -> dict[str, str]:
 
 
 def _fmt(v: object) -> str:
-    if isinstance(v, float):
+    if isinstance(v, (float, np.floating)):
+        v = float(v)  # numpy scalars would print as "np.float64(…)"
         if math.isnan(v):
             return ""
         return repr(round(v, 9)) if abs(v) < 1e15 else repr(v)
+    if isinstance(v, np.integer):
+        return str(int(v))
     return str(v)
 
 

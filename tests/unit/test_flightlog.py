@@ -38,3 +38,13 @@ def test_unknown_column_is_a_programming_error(tmp_path):
     with pytest.raises(KeyError):
         log.write({"not_a_column": 1.0})
     log.close("error")
+
+
+def test_numpy_scalars_are_written_as_plain_numbers(tmp_path):
+    import numpy as np
+
+    log = FlightLogWriter(tmp_path / "f.csv")
+    log.write({"t_s": np.float64(0.25), "x_m": np.float32(1.5), "supervisor_info": np.int64(30)})
+    log.close("completed")
+    back = read_flight_log(tmp_path / "f.csv")
+    assert back["t_s"][0] == 0.25 and back["x_m"][0] == 1.5 and back["supervisor_info"][0] == 30
