@@ -13,7 +13,6 @@ Every gain maps one-to-one onto a firmware parameter of group ``ctrlFtsmc``
 
 from __future__ import annotations
 
-import math
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -22,6 +21,7 @@ from typing import Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
+from cfctl import units
 from cfctl.control.bounds import conditions
 from cfctl.control.gains import FtsmcGains, Limits, ObserverGains, SmcGains
 from cfctl.errors import InputError
@@ -171,12 +171,12 @@ def to_gains(m: ParamsFile) -> FtsmcGains:
                          boundary_layer=pc.boundary_layer_m),
         att_smc=SmcGains(ac.alpha3, ac.beta3, ac.alpha4, ac.beta4, ac.m2, ac.n2, ac.p2, ac.q2,
                          boundary_layer=ac.boundary_layer_rad),
-        limits=Limits(max_tilt_rad=math.radians(lim.max_tilt_deg), max_thrust_n=lim.max_thrust_n,
+        limits=Limits(max_tilt_rad=units.rad(lim.max_tilt_deg), max_thrust_n=lim.max_thrust_n,
                       min_u3_mps2=lim.min_u3_mps2, max_torque_nm=lim.max_torque_nm),
         filter_omega_radps=m.command_filter.omega_radps,
         filter_zeta=m.command_filter.zeta,
         yaw_kp=m.host.yaw_kp,
-        max_yawrate_radps=math.radians(m.host.max_yawrate_dps),
+        max_yawrate_radps=units.rad(m.host.max_yawrate_dps),
         pos_rate_hz=m.rates.position_hz,
         att_rate_hz=m.rates.attitude_hz,
     )
@@ -204,10 +204,10 @@ def gains_to_dict(g: FtsmcGains, L1: float = 1.0, L2: float = 1.0, name: str = "
                                 "boundary_layer_rad": ac.boundary_layer},
         "rates": {"position_hz": g.pos_rate_hz, "attitude_hz": g.att_rate_hz},
         "command_filter": {"omega_radps": g.filter_omega_radps, "zeta": g.filter_zeta},
-        "limits": {"max_tilt_deg": round(math.degrees(lim.max_tilt_rad), 9),
+        "limits": {"max_tilt_deg": round(units.deg(lim.max_tilt_rad), 9),
                    "max_thrust_n": lim.max_thrust_n, "min_u3_mps2": lim.min_u3_mps2,
                    "max_torque_nm": list(lim.max_torque_nm)},
-        "host": {"yaw_kp": g.yaw_kp, "max_yawrate_dps": round(math.degrees(g.max_yawrate_radps), 9)},
+        "host": {"yaw_kp": g.yaw_kp, "max_yawrate_dps": round(units.deg(g.max_yawrate_radps), 9)},
         "disturbance_bounds": {"L1": L1, "L2": L2},
     }
     return d
