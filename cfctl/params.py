@@ -334,6 +334,7 @@ def gains_from_firmware(values: dict[str, float], base: FtsmcGains | None = None
         filter_omega_radps=v["filtW"], filter_zeta=v["filtZeta"],
         yaw_kp=base.yaw_kp, max_yawrate_radps=base.max_yawrate_radps,
         pos_rate_hz=v["ratePos"], att_rate_hz=v["rateAtt"],
+        observer_measured_attitude=base.observer_measured_attitude,
     )
 
 

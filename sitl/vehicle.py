@@ -56,11 +56,19 @@ class VirtualCrazyflie:
         self._drag = (cx / m.mass_kg, cy / m.mass_kg, cz / m.mass_kg) if (cx or cy or cz) else None
         self.d = (0.0,) * 6
         """Disturbance (D1, D2) applied in the last step [m/s², rad/s²] (drag included in D1)."""
+        self._register_app(oot_controller)
 
     # --- public API ----------------------------------------------------------------------------
     def set_oot_controller(self, controller: OotController | None) -> None:
         """Install an out-of-tree controller (selected by auto-select or ``stabilizer.controller`` = 6)."""
         self.firmware.set_oot_controller(controller)
+        self._register_app(controller)
+
+    def _register_app(self, controller: OotController | None) -> None:
+        """An app's own param and log groups exist once its firmware is flashed (i.e. installed)."""
+        register = getattr(controller, "register_tables", None)
+        if register is not None:
+            register(self.params, self.log)
 
     def true_state(self) -> BodyState:
         """The true rigid-body state (SI, world z up, right-handed ZYX Euler, body rates)."""

@@ -28,6 +28,8 @@ from cfctl import units
 from cfctl.control.cascade import Cascade, CascadeOutput
 from cfctl.control.gains import FtsmcGains
 from cfctl.control.types import Measurement, Reference
+from cfctl.params import firmware_param_names, gains_from_firmware
+from sitl.firmware.app_tables import register_app_tables
 from sitl.firmware.types import Control, Sensors, Setpoint, StabMode, State
 
 _D2R = math.pi / 180.0
@@ -59,6 +61,59 @@ class FtsmcOotController:
     def test(self) -> bool:
         return True
 
+    # --- the app's parameter and log groups (as the exported C app declares them) --------------
+
+    def register_tables(self, params, log) -> None:
+        """Add ``ctrlFtsmc.*`` params and ``ctrlFtsmcLog.*`` logs to the vehicle's tables."""
+        def out():
+            return self.last
+
+        def pos(attr, i=None):
+            def get():
+                o = out()
+                if o is None:
+                    return 0.0
+                v = getattr(o.pos, attr)
+                return v if i is None else v[i]
+            return get
+
+        def att(attr, i):
+            return lambda: getattr(out().att, attr)[i] if out() is not None else 0.0
+
+        values = {
+            "mode": self._mode, "fallback": lambda: float(self._mode() != 0 or bool(out() and out().fallback)),
+            "thrust": lambda: out().thrust_n if out() is not None else 0.0,
+            "tx": lambda: out().torque[0] if out() is not None else 0.0,
+            "ty": lambda: out().torque[1] if out() is not None else 0.0,
+            "tz": lambda: out().torque[2] if out() is not None else 0.0,
+            "rollD": pos("roll_d"), "pitchD": pos("pitch_d"),
+            **{f"d1{a}": pos("d_hat", i) for i, a in enumerate("xyz")},
+            **{f"d2{a}": att("d_hat", i) for i, a in enumerate("xyz")},
+            **{f"s1{a}": pos("s", i) for i, a in enumerate("xyz")},
+            **{f"s2{a}": att("s", i) for i, a in enumerate("xyz")},
+        }
+        register_app_tables(params, log, self._get_gain, self._set_gain, values)
+
+    def _mode(self) -> int:
+        """0 flying the cascade, 1 holding position (fallback), 2 stopped — as the C app logs it."""
+        if not self._running:
+            return 2
+        return 1 if self._hold is not None else 0
+
+    def _get_gain(self, name: str) -> float:
+        return firmware_param_names(self.gains)[name]
+
+    def _set_gain(self, name: str, value: float) -> None:
+        """A param write changes the gain in place, as the C app's PARAM_ADD does."""
+        gains = gains_from_firmware({name: value}, self.gains)
+        rates_changed = (gains.pos_rate_hz, gains.att_rate_hz) != (self.gains.pos_rate_hz,
+                                                                    self.gains.att_rate_hz)
+        self.gains = gains
+        if rates_changed:
+            self.cascade = Cascade(gains, tick_hz=1.0 / self.dt)
+        else:
+            self.cascade.gains = gains
+
     def update(self, setpoint: Setpoint, sensors: Sensors, state: State, tick: int) -> Control:
         """One 1 kHz tick: firmware units in, force-torque out."""
         mode = setpoint.mode
@@ -84,7 +139,12 @@ class FtsmcOotController:
     def _reference(self, sp: Setpoint, meas: Measurement) -> Reference:
         mode = sp.mode
         absolute = mode.x == StabMode.ABS and mode.y == StabMode.ABS and mode.z == StabMode.ABS
-        if mode.yaw == StabMode.ABS:
+        if mode.quat == StabMode.ABS:  # full-state setpoints carry yaw in the quaternion
+            q = sp.attitude_quaternion
+            yaw = units.euler_from_quaternion(q.x, q.y, q.z, q.w)[2]
+            yaw_rate = sp.attitude_rate.yaw * _D2R
+            self._yaw_d = None
+        elif mode.yaw == StabMode.ABS:
             yaw, yaw_rate = sp.attitude.yaw * _D2R, 0.0
             self._yaw_d = None
         else:

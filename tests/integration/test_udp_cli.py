@@ -114,3 +114,21 @@ def test_params_with_gains_file(tmp_path):
 def test_sitl_serve_bad_input_exits_2(argv, capsys):
     assert main(argv) == 2
     assert "error" in capsys.readouterr().err
+
+
+def test_served_onboard_controller_exposes_the_app_parameters():
+    """A virtual Crazyflie with the onboard FTSMC has the exported app's ctrlFtsmc group:
+    params diff/push reach the running controller's gains through cflib."""
+    from cfctl.controllers import load_controller_params, make_onboard_controller
+
+    params = load_controller_params(PAPER)
+    target = Path("firmware_params/target-4s.yaml")
+    with CrtpServer(port=0, oot_factory=lambda: make_onboard_controller(params)) as srv:
+        uri = srv.uris[0]
+        assert main(["params", "diff", str(PAPER), "--uri", uri]) == 0
+        assert main(["params", "push", str(target), "--uri", uri]) == 0
+        assert main(["params", "diff", str(PAPER), "--uri", uri]) == 1
+        controller = srv.vehicles[0].firmware.oot
+        assert controller.gains.pos_obs.k1 == pytest.approx(load_controller_params(target).gains.pos_obs.k1,
+                                                            rel=1e-6)
+        assert "ctrlFtsmcLog.d1x" in srv.vehicles[0].log
