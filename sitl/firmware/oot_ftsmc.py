@@ -81,7 +81,8 @@ class FtsmcOotController:
             return lambda: getattr(out().att, attr)[i] if out() is not None else 0.0
 
         values = {
-            "mode": self._mode, "fallback": lambda: float(self._mode() != 0 or bool(out() and out().fallback)),
+            "mode": self._mode,
+            "fallback": lambda: float(self._mode() != 0 or bool(out() and out().fallback)),
             "thrust": lambda: out().thrust_n if out() is not None else 0.0,
             "tx": lambda: out().torque[0] if out() is not None else 0.0,
             "ty": lambda: out().torque[1] if out() is not None else 0.0,
