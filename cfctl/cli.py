@@ -27,7 +27,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="cfctl", description="Crazyflie 2.0 flight stack: the paper's FTDO + fixed-time SMC, host or onboard, real radio or SITL.")
+    parser = _Parser(prog="cfctl", description="Crazyflie 2.0 flight stack: the paper's FTDO + "
+                     "fixed-time SMC, host or onboard, real radio or SITL.")
     parser.add_argument("--version", action="version", version=f"cfctl {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in SUBCOMMANDS:

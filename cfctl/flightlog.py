@@ -81,7 +81,8 @@ class FlightLogWriter:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = self.path.open("w", newline="", encoding="utf-8")
         except OSError as exc:
-            raise InputError(str(self.path), "--log", f"cannot write the flight log: {exc.strerror}") from None
+            raise InputError(str(self.path), "--log",
+                             f"cannot write the flight log: {exc.strerror}") from None
         self._csv = csv.writer(self._file)
         self._csv.writerow(self.columns)
         self._file.flush()

@@ -94,7 +94,7 @@ class StepsSegment(_Strict):
         times = [t for t, _ in v]
         if times[0] != 0.0:
             raise ValueError("the first step must be at time 0")
-        for a, b in zip(times, times[1:]):
+        for a, b in zip(times, times[1:], strict=False):
             if b <= a:
                 raise ValueError(f"times must increase strictly (got {a} then {b})")
         return v
@@ -251,7 +251,7 @@ class _Piece:
             dshape = 30.0 * s * s * (1.0 - s) ** 2 / dur
             ddshape = 60.0 * s * (1.0 - s) * (1.0 - 2.0 * s) / dur ** 2
         return [(a + (b - a) * shape, (b - a) * dshape, (b - a) * ddshape)
-                for a, b in zip(self.start, self.end)]
+                for a, b in zip(self.start, self.end, strict=True)]
 
 
 def _with(point: tuple[float, ...], obj) -> tuple[float, float, float, float]:

@@ -72,7 +72,8 @@ def test_host_ftsmc_logs_observer_and_surface(tmp_path):
 
 def test_geofence_abort_stops_and_keeps_the_log(tmp_path):
     # a constant 6 m/s² push (more than a 20° tilt can hold) along +x drives the vehicle out of a tight geofence
-    code, log = fly(tmp_path, "--uri", "sitl://?disturbance=constant&dist_amp=6&dist_channels=x",
+    uri = "sitl://?disturbance=constant&dist_amp=6&dist_channels=x"
+    code, log = fly(tmp_path, "--uri", uri,
                     "--controller", "pid", "--mode", "onboard", mission="missions/hover.yaml")
     assert code == 1
     assert log.meta["outcome"] == "aborted" and "geofence" in log.meta["reason"]

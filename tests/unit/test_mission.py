@@ -39,7 +39,7 @@ def test_min_jerk_waypoints_are_smooth_and_reach_each_point():
     # velocity from the formula agrees with a finite difference of position
     for t in (0.5, 1.5, 4.2, 7.7):
         h = 1e-5
-        fd = [(a - b) / (2 * h) for a, b in zip(m.reference(t + h).p, m.reference(t - h).p)]
+        fd = [(a - b) / (2 * h) for a, b in zip(m.reference(t + h).p, m.reference(t - h).p, strict=True)]
         assert m.reference(t).v == pytest.approx(fd, abs=1e-6)
     assert m.reference(0.0).v == pytest.approx((0, 0, 0)) and m.reference(3.0).v == pytest.approx((0, 0, 0))
 
