@@ -71,7 +71,7 @@ def test_host_ftsmc_logs_observer_and_surface(tmp_path):
 
 
 def test_geofence_abort_stops_and_keeps_the_log(tmp_path):
-    # a constant 6 m/s² push (more than a 20° tilt can hold) along +x drives the vehicle out of a tight geofence
+    # a constant 6 m/s² push along +x, more than the PID's 20° tilt can hold, drives it out
     uri = "sitl://?disturbance=constant&dist_amp=6&dist_channels=x"
     code, log = fly(tmp_path, "--uri", uri,
                     "--controller", "pid", "--mode", "onboard", mission="missions/hover.yaml")
