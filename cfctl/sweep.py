@@ -40,6 +40,9 @@ from cfctl.errors import InputError
 
 MODELS = ("ideal", "cf2", "translational")
 ENGINES = ("process", "dask", "ray")
+BACKENDS = ("auto", "numpy", "numba")
+"""How each chunk is simulated: `sitl.batch` numpy (the reference), the compiled kernel of
+`sitl.batch_numba` (ideal and cf2 models), or auto (numba when installed and it covers the model)."""
 POS_TOLS = (0.01, 0.001)
 ATT_TOLS = (0.01, 0.001)
 
@@ -110,6 +113,27 @@ class SweepConfig:
     """Bands of ‖e_Θ‖ [rad]."""
     rerun_flags: str = ""
     """Command-line flags that reproduce this configuration (for the printed re-run commands)."""
+    backend: str = "auto"
+    """`BACKENDS`: numpy, numba or auto (``--backend``); both give the same results."""
+
+
+def sweep_backend(cfg: SweepConfig) -> str:
+    """The backend the chunks of ``cfg`` run on (``numpy`` or ``numba``).
+
+    ``auto`` → numba if it is installed and covers the model (ideal, cf2), else numpy; ``numba``
+    requested without numba installed, or for the translational model → `InputError` (exit 2).
+    """
+    from sitl.batch import resolve_backend
+
+    if cfg.backend not in BACKENDS:
+        raise InputError("--backend", cfg.backend, f"must be one of {', '.join(BACKENDS)}")
+    used = resolve_backend(cfg.backend)
+    if used == "numba" and cfg.model == "translational":
+        if cfg.backend == "numba":
+            raise InputError("--backend", "numba", "the compiled kernel covers --model ideal and cf2; "
+                             "use --backend numpy (or auto) for --model translational")
+        used = "numpy"
+    return used
 
 
 def gains_for(model: str, base: FtsmcGains) -> FtsmcGains:
@@ -206,7 +230,7 @@ def run_chunk(cfg: SweepConfig, start: int, count: int) -> ChunkResult:
     plant.X[...] = X
     sim = BatchSim(plant, g, BatchReference.hold((0.0, 0.0, 0.0)), tick_hz=cfg.tick_hz,
                    pos_rate_hz=cfg.tick_hz, att_rate_hz=cfg.tick_hz, pos_tol=cfg.pos_tol,
-                   att_tol=cfg.att_tol)
+                   att_tol=cfg.att_tol, backend=sweep_backend(cfg))
     sim.run(cfg.duration_s)
     dt = sim.dt
     pos = sim.pos_settle.settling_times(dt)
@@ -281,6 +305,8 @@ class SweepResult:
     wall_s: float
     cpu_s: float
     workers: int
+    backend: str = "numpy"
+    """Backend the chunks ran on (``numpy`` or ``numba``)."""
 
     def bounds(self) -> dict[str, float]:
         g = self.cfg.gains
@@ -302,6 +328,7 @@ class SweepResult:
             "bounds_s": b,
             "failed": int(self.failed.sum()),
             "wall_s": self.wall_s, "cpu_s": self.cpu_s, "workers": self.workers,
+            "backend": self.backend,
             "vehicle_steps_per_s_per_core": n * steps / self.cpu_s if self.cpu_s > 0 else math.nan,
             "loops": {},
         }
@@ -376,7 +403,8 @@ def chunks(n: int, size: int) -> list[tuple[int, int]]:
     return [(s, min(size, n - s)) for s in range(0, n, size)]
 
 
-def _merge(cfg: SweepConfig, parts: list[ChunkResult], wall: float, workers: int) -> SweepResult:
+def _merge(cfg: SweepConfig, parts: list[ChunkResult], wall: float, workers: int,
+           backend: str = "numpy") -> SweepResult:
     parts = sorted(parts, key=lambda p: p.start)
 
     def cat(name: str, axis: int = -1) -> np.ndarray:
@@ -384,7 +412,7 @@ def _merge(cfg: SweepConfig, parts: list[ChunkResult], wall: float, workers: int
 
     return SweepResult(cfg, cat("pos_settle"), cat("att_settle"), cat("ep0"), cat("ev0"), cat("eatt0"),
                        cat("failed"), cat("pos_final"), cat("att_final"), wall,
-                       sum(p.seconds for p in parts), workers)
+                       sum(p.seconds for p in parts), workers, backend)
 
 
 def run_sweep(cfg: SweepConfig, workers: int | None = None, chunk: int = 2000,
@@ -397,6 +425,7 @@ def run_sweep(cfg: SweepConfig, workers: int | None = None, chunk: int = 2000,
     n = cfg.n if cfg.cases is None else len(cfg.cases)
     if n < 1:
         raise InputError("--n", str(n), "must be ≥ 1")
+    backend = sweep_backend(cfg)          # fail early (numba requested but missing)
     workers = workers or os.cpu_count() or 1
     # a multiple of the worker count, each chunk at most ``chunk`` vehicles (even load)
     n_chunks = workers * math.ceil(n / (workers * max(1, chunk)))
@@ -427,7 +456,7 @@ def run_sweep(cfg: SweepConfig, workers: int | None = None, chunk: int = 2000,
         raise InputError("--engine", engine, f"must be one of {', '.join(ENGINES)}")
     if progress and engine != "process":
         progress(n, n)
-    return _merge(cfg, parts, time.perf_counter() - t0, workers)
+    return _merge(cfg, parts, time.perf_counter() - t0, workers, backend)
 
 
 def _run_dask(cfg: SweepConfig, spec: list[tuple[int, int]]) -> list[ChunkResult]:

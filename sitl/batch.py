@@ -38,6 +38,7 @@ import numpy as np
 from cfctl.control.gains import FtsmcGains
 
 __all__ = [
+    "BACKENDS",
     "BatchCascade",
     "BatchReference",
     "BatchSim",
@@ -49,6 +50,8 @@ __all__ = [
     "SineDisturbance",
     "STATE_NAMES",
     "TranslationalBatch",
+    "numba_available",
+    "resolve_backend",
 ]
 
 STATE_NAMES = ("x", "y", "z", "vx", "vy", "vz", "roll", "pitch", "yaw", "wx", "wy", "wz")
@@ -1009,12 +1012,49 @@ class SettleTracker:
         return out
 
 
+BACKENDS = ("auto", "numpy", "numba")
+"""``BatchSim.run`` implementations: numpy (this module, the reference), numba
+(`sitl.batch_numba`, compiled), auto (numba when it is installed and covers the run, else numpy)."""
+
+
+def numba_available() -> bool:
+    """True if the compiled backend can be imported (numba installed)."""
+    try:
+        import sitl.batch_numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def resolve_backend(backend: str) -> str:
+    """``auto`` → ``numba`` if importable, else ``numpy``; ``numba`` without numba → InputError."""
+    from cfctl.errors import InputError
+
+    if backend not in BACKENDS:
+        raise InputError("--backend", backend, f"must be one of {', '.join(BACKENDS)}")
+    if backend == "numpy":
+        return "numpy"
+    if numba_available():
+        return "numba"
+    if backend == "numba":
+        raise InputError("--backend", "numba", "numba is not installed (pip install 'cfctl[fast]' or "
+                         "pip install numba); --backend numpy needs nothing extra")
+    return "numpy"
+
+
 class BatchSim:
     """Closed loop: `BatchCascade` on a batched plant, fixed tick, online settling times.
 
     ``pos_tol`` / ``att_tol`` are the bands of ‖e_p‖ [m] and ‖e_Θ‖ [rad] (e_Θ against the
     controller's Θ_d, i.e. the filtered φ_d, θ_d and ψ_d, as the attitude theorem's variable);
     ``obs_tol`` the band of ‖D̂1 − D1‖ [m/s²] (only with a disturbance model).
+
+    ``backend`` (`BACKENDS`) selects how `run` advances the batch: ``numpy`` (the vectorised
+    code of this module), ``numba`` (the compiled kernel `sitl.batch_numba.advance` on the same
+    buffers; `IdealBatch` and `Cf2Batch` with a constant reference) or ``auto`` (numba when it is
+    installed and covers this run, else numpy). `step` is always the numpy tick. The backend in
+    use is ``self.backend``. The compiled kernel does not update the per-tick flags
+    ``cascade.sat_*`` and ``Cf2Batch.saturated``.
     """
 
     def __init__(self, plant: _RigidBodyBatch, gains: FtsmcGains, ref: BatchReference,
@@ -1022,7 +1062,7 @@ class BatchSim:
                  att_rate_hz: float | None = 1000.0,
                  pos_tol: tuple[float, ...] = (0.01, 0.001),
                  att_tol: tuple[float, ...] = (0.01, 0.001),
-                 track: bool = True):
+                 track: bool = True, backend: str = "numpy"):
         self.plant = plant
         self.n = plant.n
         self.ref = ref
@@ -1038,6 +1078,17 @@ class BatchSim:
         self._translational = getattr(plant, "translational", False)
         self.cascade.applied_from_attitude = not self._translational
         self.steps = 0
+        self.backend = resolve_backend(backend)
+        if self.backend == "numba":
+            from sitl.batch_numba import supports
+
+            reason = supports(self)
+            if reason is not None:
+                if backend == "numba":
+                    from cfctl.errors import InputError
+
+                    raise InputError("--backend", "numba", reason + "; use --backend numpy")
+                self.backend = "numpy"
 
     def _track(self, t: float) -> None:
         c = self.cascade
@@ -1078,6 +1129,19 @@ class BatchSim:
             check_every: int = 100) -> None:
         """Run for ``duration_s``; ``progress(done, total)`` is called every ``check_every`` ticks."""
         n_steps = int(round(duration_s / self.dt))
+        if self.backend == "numba":
+            from sitl.batch_numba import advance
+
+            # blocks of ≈ 1000 ticks (a multiple of check_every): progress and Ctrl-C in between
+            block = max(1, check_every) * max(1, 1000 // max(1, check_every))
+            k = 0
+            while k < n_steps:
+                m = min(block, n_steps - k)
+                advance(self, m, run_k0=k, run_n=n_steps, check_every=check_every)
+                k += m
+                if progress is not None:
+                    progress(k, n_steps)
+            return
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             for k in range(n_steps):
                 self.step()

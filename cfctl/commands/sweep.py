@@ -14,7 +14,7 @@ from rich.table import Table
 
 from cfctl.control.gains import FtsmcGains
 from cfctl.errors import InputError
-from cfctl.sweep import ENGINES, MODELS, Case, SweepConfig, SweepRanges, gains_for, run_sweep
+from cfctl.sweep import BACKENDS, ENGINES, MODELS, Case, SweepConfig, SweepRanges, gains_for, run_sweep
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -39,6 +39,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--engine", choices=ENGINES, default="process",
                    help="process (default, concurrent.futures); dask or ray if installed")
     p.add_argument("--chunk", type=int, default=2000, help="most vehicles per chunk (default 2000)")
+    p.add_argument("--backend", choices=BACKENDS, default="auto",
+                   help="simulator of each chunk: numba (compiled kernel, pip install 'cfctl[fast]'), "
+                        "numpy, or auto (default: numba if installed, else numpy; translational "
+                        "always numpy); the results are the same")
     p.add_argument("--case", default=None, metavar="JSON",
                    help='run one given initial condition, e.g. \'{"p0":[1,0,0],"v0":[9,0,0]}\'')
     p.add_argument("--index", type=int, default=None,
@@ -99,7 +103,7 @@ def build_config(args: argparse.Namespace) -> tuple[SweepConfig, int | None]:
     cfg = SweepConfig(n=n, model=args.model, gains=gains, seed=args.seed, duration_s=args.duration,
                       tick_hz=args.rate, ranges=ranges, L1=L1, L2=L2, cases=cases, first_index=first,
                       pos_tol=_tols("--pos-tol", args.pos_tol), att_tol=_tols("--att-tol", args.att_tol),
-                      rerun_flags=rerun_flags(args))
+                      rerun_flags=rerun_flags(args), backend=args.backend)
     return cfg, args.workers
 
 
@@ -239,7 +243,8 @@ def run(args: argparse.Namespace) -> int:
         for t in render(summary):
             con.print(t)
         con.print(f"{cfg.n} vehicles × {cfg.duration_s:g} s in {res.wall_s:.1f} s wall on "
-                  f"{res.workers} worker(s); {summary['vehicle_steps_per_s_per_core'] / 1e6:.2f} M "
+                  f"{res.workers} worker(s), {res.backend} backend; "
+                  f"{summary['vehicle_steps_per_s_per_core'] / 1e6:.2f} M "
                   f"vehicle-steps/s per core; failed (non-finite or |φ|,|θ| ≥ π/2): {summary['failed']}")
     return 0
 

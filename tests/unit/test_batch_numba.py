@@ -1,0 +1,226 @@
+"""The compiled backend (`sitl.batch_numba`) against the numpy batch and the scalar reference."""
+
+from __future__ import annotations
+
+import math
+import sys
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from cfctl.control.gains import IDEAL_LIMITS, FtsmcGains
+from cfctl.errors import InputError
+from sitl.batch import BatchReference, BatchSim, Cf2Batch, IdealBatch, SineDisturbance, TranslationalBatch
+
+try:
+    import numba  # noqa: F401
+except ImportError:  # pragma: no cover - depends on the environment
+    pytest.skip("numba is not installed (pip install 'cfctl[fast]'): compiled backend not tested",
+                allow_module_level=True)
+
+from cfctl.control.cascade import Cascade  # noqa: E402
+from cfctl.control.ideal import IdealParams as ScalarIdealParams  # noqa: E402
+from cfctl.control.ideal import rk4_step  # noqa: E402
+from cfctl.control.types import Measurement, Reference  # noqa: E402
+
+N = 6
+RTOL, ATOL = 1e-9, 1e-11
+
+
+def _no_dist(t):
+    return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+
+
+def _initial(n: int, seed: int = 3) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    X = np.zeros((12, n))
+    X[0:3] = rng.uniform(-1.0, 1.0, (3, n))
+    X[3:6] = rng.uniform(-3.0, 3.0, (3, n))
+    X[6:8] = rng.uniform(-0.3, 0.3, (2, n))
+    X[8] = rng.uniform(-0.5, 0.5, n)
+    X[9:12] = rng.uniform(-1.0, 1.0, (3, n))
+    return X
+
+
+def _scalar_run(gains, x0, p_d, dist, steps, dt=1e-3):
+    """The scalar reference: `Cascade` (both loops at 1/dt) + `rk4_step` of the ideal model."""
+    casc = Cascade(gains, tick_hz=1.0 / dt, pos_rate_hz=1.0 / dt, att_rate_hz=1.0 / dt)
+    par = ScalarIdealParams(gains.mass_kg, gains.inertia, gains.g)
+    x = list(x0)
+    ref = Reference(tuple(p_d))
+    t = 0.0
+    for _ in range(steps):
+        meas = Measurement(tuple(x[0:3]), tuple(x[3:6]), tuple(x[6:9]), tuple(x[9:12]))
+        out = casc.step(ref, meas)
+        x = rk4_step(x, t, dt, out.thrust_n, out.torque, dist, par)
+        t += dt
+    return np.array(x), casc
+
+
+def _pair(make_plant, gains, p_d, X0, duration, **kw):
+    """The same closed loop with both backends: (numpy sim, numba sim)."""
+    out = []
+    for backend in ("numpy", "numba"):
+        plant = make_plant()
+        plant.X[...] = X0
+        sim = BatchSim(plant, gains, BatchReference.hold(p_d), backend=backend, **kw)
+        assert sim.backend == backend
+        sim.run(duration)
+        out.append(sim)
+    return out
+
+
+def _same(a: BatchSim, b: BatchSim) -> None:
+    """Every buffer a caller reads after a run agrees between the backends."""
+    np.testing.assert_allclose(b.plant.X, a.plant.X, rtol=RTOL, atol=ATOL)
+    ca, cb = a.cascade, b.cascade
+    for la, lb in ((ca.pos, cb.pos), (ca.att, cb.att)):
+        for name in ("E", "EV", "Y", "DH"):
+            np.testing.assert_allclose(getattr(lb, name), getattr(la, name), rtol=RTOL, atol=ATOL)
+    np.testing.assert_allclose(cb.filt, ca.filt, rtol=RTOL, atol=ATOL)
+    np.testing.assert_allclose(cb.thrust, ca.thrust, rtol=RTOL, atol=ATOL)
+    np.testing.assert_allclose(cb.torque, ca.torque, rtol=1e-8, atol=1e-13)
+    for ta, tb in ((a.pos_settle, b.pos_settle), (a.att_settle, b.att_settle)):
+        np.testing.assert_array_equal(tb.settling_times(), ta.settling_times())
+        np.testing.assert_allclose(tb.peak, ta.peak, rtol=RTOL, atol=ATOL)
+    np.testing.assert_array_equal(b.failed, a.failed)
+    assert b.plant.t == a.plant.t and cb.tick == ca.tick and b.steps == a.steps
+
+
+@pytest.mark.parametrize("disturbed", [False, True])
+def test_numba_matches_numpy_and_scalar_reference(disturbed):
+    gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
+    X0 = _initial(N)
+    rng = np.random.default_rng(7)
+    dist = SineDisturbance(phases=rng.uniform(0, 2 * math.pi, (6, N))) if disturbed else None
+    p_d = np.array([[0.2], [-0.1], [1.0]])
+    a, b = _pair(lambda: IdealBatch(N, disturbance=dist), gains, p_d, X0, 2.0)
+    assert not b.failed.any()
+    _same(a, b)
+    for i in range(N):
+        d = dist.scalar(i) if dist else _no_dist
+        x_ref, casc = _scalar_run(gains, X0[:, i], p_d[:, 0], d, 2000)
+        np.testing.assert_allclose(b.plant.X[:, i], x_ref, rtol=RTOL, atol=ATOL)
+        np.testing.assert_allclose(b.cascade.pos.DH[:, i], casc.pos_state.obs.d_hat, rtol=RTOL, atol=ATOL)
+        np.testing.assert_allclose(b.cascade.att.Y[:, i], casc.att_state.obs.y, rtol=RTOL, atol=ATOL)
+
+
+@pytest.mark.parametrize("case", ["tilt_thrust", "torque"])
+def test_guards_active_match_scalar_reference(case):
+    """Flight limits: large position errors (tilt and thrust limits) or fast initial body rates
+    (torque limits, τ recomputed for the observer), as `test_batch_equivalence`."""
+    gains = FtsmcGains()
+    if case == "tilt_thrust":
+        X0 = _initial(N, seed=11)
+        X0[0:3] *= 2.0
+        p_d, steps = np.array([[0.0], [0.0], [1.0]]), 500
+    else:
+        X0 = _initial(N, seed=13)
+        X0[9:12] = np.random.default_rng(4).uniform(-20.0, 20.0, (3, N))
+        p_d, steps = np.array([[0.0], [0.0], [0.5]]), 150
+    numpy_sim = BatchSim(IdealBatch(N), gains, BatchReference.hold(p_d))
+    numpy_sim.plant.X[...] = X0
+    sat = np.zeros((3, N), dtype=bool)
+    with np.errstate(all="ignore"):
+        for _ in range(steps):
+            numpy_sim.step()
+            c = numpy_sim.cascade
+            sat |= np.stack([c.sat_tilt, c.sat_thrust, c.sat_torque])
+    active = sat.any(axis=1)
+    assert (active[0] and active[1]) if case == "tilt_thrust" else active[2]
+    a, b = _pair(lambda: IdealBatch(N), gains, p_d, X0, steps / 1000.0)
+    _same(a, b)
+    assert (~b.failed).sum() >= N - 1
+    for i in np.flatnonzero(~b.failed):       # a failed vehicle is frozen by the batch only
+        x_ref, _ = _scalar_run(gains, X0[:, i], p_d[:, 0], _no_dist, steps)
+        np.testing.assert_allclose(b.plant.X[:, i], x_ref, rtol=RTOL, atol=ATOL)
+
+
+def test_loop_dividers_and_cf2_model_match_numpy():
+    """Position loop at 100 Hz, attitude at 500 Hz; and the CF2.0 plant (mixer, saturation, lag)."""
+    gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
+    X0 = _initial(N, seed=5)
+    dist = SineDisturbance(phases=np.random.default_rng(1).uniform(0, 6.0, (6, N)))
+    p_d = np.array([0.0, 0.0, 0.5])
+    a, b = _pair(lambda: IdealBatch(N, disturbance=dist), gains, p_d, X0, 1.0,
+                 pos_rate_hz=100.0, att_rate_hz=500.0)
+    _same(a, b)
+    X0 = _initial(N, seed=9) * 0.3
+    a, b = _pair(lambda: Cf2Batch(N, disturbance=dist), FtsmcGains(mass_kg=0.029), p_d, X0, 1.5)
+    _same(a, b)
+    np.testing.assert_allclose(b.plant.forces, a.plant.forces, rtol=RTOL, atol=ATOL)
+
+
+def test_failed_vehicles_frozen_like_numpy_and_runs_split_in_blocks():
+    """A vehicle leaving |θ| < π/2 is flagged and frozen at the same check (and a fast spin takes
+    the large-step branch of the stage trigonometry); run() in pieces and a progress callback
+    give the same result as one run."""
+    gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
+    X0 = _initial(N, seed=2)
+    X0[10, 1] = 2000.0                    # pitch rate [rad/s]: past π/2 before the first check
+    X0[3:6, 4] = (400.0, -300.0, 200.0)
+    a, b = _pair(lambda: IdealBatch(N), gains, [0.0, 0.0, 0.0], X0, 0.35)
+    assert b.failed[1]
+    _same(a, b)
+    plant = IdealBatch(N)
+    plant.X[...] = X0
+    c = BatchSim(plant, gains, BatchReference.hold([0.0, 0.0, 0.0]), backend="numba")
+    seen = []
+    c.run(0.2, progress=lambda done, total: seen.append((done, total)), check_every=50)
+    c.run(0.15, check_every=50)
+    assert seen[-1] == (200, 200)
+    np.testing.assert_array_equal(c.failed, b.failed)
+    np.testing.assert_allclose(c.plant.X, b.plant.X, rtol=RTOL, atol=ATOL)
+
+
+def test_backend_choice_and_errors(monkeypatch):
+    gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
+    ref = BatchReference.hold([0.0, 0.0, 0.0])
+    assert BatchSim(IdealBatch(2), gains, ref, backend="auto").backend == "numba"
+    assert BatchSim(IdealBatch(2), gains, ref).backend == "numpy"
+    # not covered by the kernel: auto falls back, an explicit request is an input error
+    assert BatchSim(TranslationalBatch(2), gains, ref, backend="auto").backend == "numpy"
+    with pytest.raises(InputError, match="numpy"):
+        BatchSim(TranslationalBatch(2), gains, ref, backend="numba")
+    with pytest.raises(InputError):
+        BatchSim(IdealBatch(2), gains, ref, backend="fortran")
+    # numba not importable
+    monkeypatch.setitem(sys.modules, "sitl.batch_numba", None)
+    assert BatchSim(IdealBatch(2), gains, ref, backend="auto").backend == "numpy"
+    with pytest.raises(InputError, match="not installed"):
+        BatchSim(IdealBatch(2), gains, ref, backend="numba")
+    from cfctl.cli import main
+
+    assert main(["sweep", "--n", "2", "--duration", "0.05", "--backend", "numba", "--workers", "1"]) == 2
+
+
+def _same_summary(a, b, path="summary"):
+    """Same keys, same counts and strings, floats to rtol 1e-9 (the final errors differ in the
+    last bits: libm sin/cos against the numpy backend's half-angle tangent)."""
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), path
+        for k in a:
+            _same_summary(a[k], b[k], f"{path}.{k}")
+    elif isinstance(a, float) and isinstance(b, float):
+        assert a == pytest.approx(b, rel=RTOL, abs=1e-12, nan_ok=True), path
+    else:
+        assert a == b, path
+
+
+def test_sweep_summaries_identical_with_both_backends():
+    from cfctl.sweep import SweepConfig, gains_for, run_sweep
+
+    base = SweepConfig(n=12, model="ideal", gains=gains_for("ideal", FtsmcGains()), seed=3,
+                       duration_s=1.5)
+    res = {b: run_sweep(replace(base, backend=b), workers=1, chunk=5) for b in ("numpy", "numba")}
+    assert res["numba"].backend == "numba" and res["numpy"].backend == "numpy"
+    strip = ("wall_s", "cpu_s", "vehicle_steps_per_s_per_core", "backend")
+    s = {b: {k: v for k, v in r.summary().items() if k not in strip} for b, r in res.items()}
+    _same_summary(s["numba"], s["numpy"])
+    for name in ("pos_settle", "att_settle", "failed"):
+        np.testing.assert_array_equal(getattr(res["numba"], name), getattr(res["numpy"], name))
+    for name in ("pos_final", "att_final"):
+        np.testing.assert_allclose(getattr(res["numba"], name), getattr(res["numpy"], name), rtol=RTOL)
+    with pytest.raises(InputError):
+        run_sweep(replace(base, model="translational", backend="numba"), workers=1)
