@@ -5,10 +5,14 @@ ideal model (2)–(5) with the Sec. 5.1 disturbance. Two implementations run in 
 
 * ``optimised`` — `sitl.batch` (preallocated (12, N) state, in-place ufuncs, shared trig);
 * ``plain``     — the same equations written as straightforward numpy (a derivative function
-  returning a new stacked array, temporaries everywhere), defined below.
+  returning a new stacked array, temporaries everywhere), defined below;
+* ``numba``     — the compiled kernel `sitl.batch_numba` (``BatchSim(backend="numba")``: the
+  same closed loop including the settling bookkeeping), if numba is installed. Its JIT compile
+  (or on-disk cache load) is timed separately (``numba_first_call_s``) and excluded from the rates;
+  ``--parallel`` adds the ``prange`` variant at the largest N on all of numba's threads.
 
-Also the plant alone (``plant``: RK4 of (2)–(5) with fixed commands) for both. Prints one JSON
-object (stdout) and a table (stderr). Run: ``python bench/bench_batch.py [--quick]``.
+Also the plant alone (``plant``: RK4 of (2)–(5) with fixed commands) for the numpy forms. Prints
+one JSON object (stdout) and a table (stderr). Run: ``python bench/bench_batch.py [--quick]``.
 """
 
 from __future__ import annotations
@@ -180,10 +184,40 @@ def _rate(fn, n: int, steps: int, repeats: int) -> float:
     return n * steps / best
 
 
-def bench(sizes=SIZES, budget_vsteps: float = 2e6, repeats: int = 3) -> dict:
+def _numba_rate(gains, X0: np.ndarray, p_d: np.ndarray, steps: int, repeats: int,
+                threads: int = 1) -> float:
+    """Best-of-``repeats`` vehicle-steps/s of the compiled kernel over ``steps`` ticks (one call)."""
+    from sitl.batch_numba import advance
+
+    n = X0.shape[1]
+    plant = IdealBatch(n, disturbance=SineDisturbance())
+    plant.X[...] = X0
+    sim = BatchSim(plant, gains, BatchReference.hold(p_d), backend="numba")
+    advance(sim, 1, threads=threads)
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        advance(sim, steps, run_n=10**9, threads=threads)
+        best = min(best, time.perf_counter() - t0)
+    return n * steps / best
+
+
+def _numba_first_call() -> float | None:
+    """Seconds of the first kernel call in this process (compile, or load of numba's cache)."""
+    try:
+        from sitl import batch_numba
+    except ImportError:
+        return None
+    batch_numba.warm_up()
+    return batch_numba.compile_seconds.get("serial")
+
+
+def bench(sizes=SIZES, budget_vsteps: float = 2e6, repeats: int = 3, numba_budget: float = 1e7,
+          parallel: bool = False) -> dict:
     gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
     p_d = np.zeros((3, 1))
     rows = []
+    first_call = _numba_first_call()
     with np.errstate(all="ignore"):
         for n in sizes:
             steps = int(max(20, min(2000, budget_vsteps / n)))
@@ -200,14 +234,40 @@ def bench(sizes=SIZES, budget_vsteps: float = 2e6, repeats: int = 3) -> dict:
             plain.step()
             closed_plain = _rate(plain.step, n, steps, repeats)
             plant_plain = _rate(functools.partial(plain.rk4, u1, M), n, steps, repeats)
-            rows.append({"n": n, "steps": steps,
-                         "closed_loop_optimised": closed_opt, "closed_loop_plain": closed_plain,
-                         "closed_loop_ratio": closed_opt / closed_plain,
-                         "plant_optimised": plant_opt, "plant_plain": plant_plain,
-                         "plant_ratio": plant_opt / plant_plain})
-    return {"benchmark": "bench_batch", "unit": "vehicle-steps/s (1 ms tick, one core)",
-            "python": platform.python_version(), "numpy": np.__version__,
-            "machine": platform.processor() or platform.machine(), "results": rows}
+            row = {"n": n, "steps": steps,
+                   "closed_loop_optimised": closed_opt, "closed_loop_plain": closed_plain,
+                   "closed_loop_ratio": closed_opt / closed_plain,
+                   "plant_optimised": plant_opt, "plant_plain": plant_plain,
+                   "plant_ratio": plant_opt / plant_plain}
+            if first_call is not None:
+                nsteps = int(max(20, min(20000, numba_budget / n)))
+                row["numba_steps"] = nsteps
+                row["closed_loop_numba"] = _numba_rate(gains, X0, p_d, nsteps, repeats)
+                row["numba_vs_optimised"] = row["closed_loop_numba"] / closed_opt
+                row["numba_vs_plain"] = row["closed_loop_numba"] / closed_plain
+            rows.append(row)
+        par = None
+        if parallel and first_call is not None:
+            import numba
+
+            n = max(sizes)
+            threads = numba.get_num_threads()
+            t0 = time.perf_counter()
+            rate = _numba_rate(gains, _initial(n), p_d, int(max(20, min(20000, numba_budget / n))),
+                               repeats, threads=threads)
+            par = {"n": n, "threads": threads, "closed_loop_numba_parallel": rate,
+                   "wall_s_incl_compile": time.perf_counter() - t0}
+    out = {"benchmark": "bench_batch", "unit": "vehicle-steps/s (1 ms tick, one core)",
+           "python": platform.python_version(), "numpy": np.__version__,
+           "machine": platform.processor() or platform.machine(), "results": rows}
+    if first_call is not None:
+        import numba
+
+        out["numba"] = numba.__version__
+        out["numba_first_call_s"] = first_call
+    if par is not None:
+        out["parallel"] = par
+    return out
 
 
 def check_plain_matches(n: int = 8, steps: int = 300) -> float:
@@ -228,22 +288,40 @@ def check_plain_matches(n: int = 8, steps: int = 300) -> float:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller budget, one repeat")
+    ap.add_argument("--parallel", action="store_true",
+                    help="also the prange kernel at the largest N on all of numba's threads")
     args = ap.parse_args(argv)
     diff = check_plain_matches()
-    res = bench(budget_vsteps=3e5 if args.quick else 2e6, repeats=1 if args.quick else 3)
+    res = bench(budget_vsteps=3e5 if args.quick else 2e6, repeats=1 if args.quick else 3,
+                numba_budget=1e6 if args.quick else 1e7, parallel=args.parallel)
     res["plain_vs_optimised_max_abs_diff"] = diff
     print(json.dumps(res))
     from rich.console import Console
     from rich.table import Table
 
     t = Table(title="bench_batch: vehicle-steps/s, one core (ideal model + FTDO-FTSMC cascade, 1 ms)")
-    for c in ("N", "closed loop", "plain", "ratio", "plant only", "plain", "ratio"):
+    cols = ["N", "closed loop", "plain", "ratio", "plant only", "plain", "ratio"]
+    has_numba = "numba_first_call_s" in res
+    if has_numba:
+        cols += ["numba", "vs numpy", "vs plain"]
+    for c in cols:
         t.add_column(c, justify="right")
     for r in res["results"]:
-        t.add_row(str(r["n"]), f"{r['closed_loop_optimised']:.3g}", f"{r['closed_loop_plain']:.3g}",
-                  f"{r['closed_loop_ratio']:.2f}×", f"{r['plant_optimised']:.3g}",
-                  f"{r['plant_plain']:.3g}", f"{r['plant_ratio']:.2f}×")
+        cells = [str(r["n"]), f"{r['closed_loop_optimised']:.3g}", f"{r['closed_loop_plain']:.3g}",
+                 f"{r['closed_loop_ratio']:.2f}×", f"{r['plant_optimised']:.3g}",
+                 f"{r['plant_plain']:.3g}", f"{r['plant_ratio']:.2f}×"]
+        if has_numba:
+            cells += [f"{r['closed_loop_numba']:.3g}", f"{r['numba_vs_optimised']:.2f}×",
+                      f"{r['numba_vs_plain']:.2f}×"]
+        t.add_row(*cells)
     Console(stderr=True).print(t)
+    if has_numba:
+        Console(stderr=True).print(f"numba {res['numba']}: first kernel call (JIT compile or cache load) "
+                                   f"{res['numba_first_call_s']:.2f} s, not in the rates")
+    if "parallel" in res:
+        pr = res["parallel"]
+        Console(stderr=True).print(f"numba prange, N = {pr['n']}, {pr['threads']} threads: "
+                                   f"{pr['closed_loop_numba_parallel']:.3g} vehicle-steps/s")
     Console(stderr=True).print(f"plain baseline vs optimised after 300 ticks: max |ΔX| = {diff:.2e}")
     return 0
 

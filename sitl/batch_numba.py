@@ -58,7 +58,7 @@ P_DIST, P_TRACK = 67, 68
 N_PARAMS = 69
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sign(x):
     if x > 0.0:
         return 1.0
@@ -67,7 +67,7 @@ def _sign(x):
     return x          # 0.0, −0.0 or nan, as np.sign
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _smc(gs, e, ev):
     """`BatchCascade._smc` on one axis: (S, u*) of the surface (25)/(43) and the law (28)/(46).
 
@@ -106,7 +106,7 @@ def _smc(gs, e, ev):
     return s, u
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _observer(go, dt, d0, d1, d2, f0, f1, f2, y0, y1, y2, h0, h1, h2):
     """`BatchCascade._observer` for one vehicle: returns the new (Y, D̂).
 
@@ -151,7 +151,7 @@ def _observer(go, dt, d0, d1, d2, f0, f1, f2, y0, y1, y2, h0, h1, h2):
     return y0, y1, y2, h0, h1, h2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _shift(s, c, a, d):
     """sin(a + d), cos(a + d) from s = sin a, c = cos a.
 
@@ -171,7 +171,7 @@ def _shift(s, c, a, d):
     return math.sin(x), math.cos(x)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _deriv(body, sph, sth, sps, cph, cth, cps, p, q, r, k, b0, b1, b2, dist,
            d0, d1, d2, e0, e1, e2):
     """`_RigidBodyBatch._deriv`: (v̇, Θ̇, Ω̇) of (3)–(5) at one RK4 stage; ``body`` = (g, a1, a2, a3)."""
@@ -217,7 +217,7 @@ def _deriv(body, sph, sth, sps, cph, cth, cps, p, q, r, k, b0, b1, b2, dist,
     return ax, ay, az, dph, dth, dps, dp, dq, dr
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _times(t0, h, n_ticks, dw, tick0, pos_div, att_div, run_k0, run_n, check_every):
     """Tick times (accumulated as ``plant.t += h``), sin/cos of ω t at t, t + h/2, t + h, and the
     flags of each tick: 1 position loop, 2 attitude loop, 4 failure check after the tick."""
@@ -444,7 +444,7 @@ def _kernel_py(Z, Q, P, ts, sw, cw, flags, tick0, h,
                 ae1 = th - f2
                 e2 = ps - ryaw
                 e2 += _PI
-                e2 -= math.floor(e2 * _INV_TWO_PI) * _TWO_PI
+                e2 -= np.floor(e2 * _INV_TWO_PI) * _TWO_PI
                 e2 -= _PI
                 ae2 = e2
                 av0 = phid - f1
@@ -678,7 +678,7 @@ def _kernel_py(Z, Q, P, ts, sw, cw, flags, tick0, h,
         Z[53, i] = 1.0 if is_failed else 0.0
 
 
-_kernel = njit(cache=True, nogil=True)(_kernel_py)
+_kernel = njit(cache=True, nogil=True, error_model="numpy")(_kernel_py)
 _kernel_parallel = None
 compile_seconds: dict[str, float] = {}
 """Wall time of the first call of each kernel variant (JIT compile or cache load) [s]."""
@@ -800,7 +800,7 @@ def advance(sim, n_ticks: int, run_k0: int = 0, run_n: int | None = None, check_
     ps, at = sim.pos_settle, sim.att_settle
     if threads > 1:
         if _kernel_parallel is None:
-            _kernel_parallel = njit(parallel=True, nogil=True)(_kernel_py)
+            _kernel_parallel = njit(parallel=True, nogil=True, error_model="numpy")(_kernel_py)
         kern, key = _kernel_parallel, "parallel"
     else:
         kern, key = _kernel, "serial"
