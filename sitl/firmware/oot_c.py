@@ -219,6 +219,16 @@ class CFtsmcController:
         return Control.legacy(lg.roll, lg.pitch, lg.yaw, lg.thrust)
 
     # --- parameters and log ------------------------------------------------------------------------
+    def register_tables(self, params, log) -> None:
+        """Add the app's ``ctrlFtsmc.*`` params and ``ctrlFtsmcLog.*`` logs to a vehicle's tables.
+
+        Reads and writes go straight to the C variables, as the firmware's param/log TOC would.
+        """
+        from sitl.firmware.app_tables import register_app_tables
+
+        values = {name: (lambda n=name: self.log_value(n)) for name in self._logs}
+        register_app_tables(params, log, self.get_param, self.set_param, values)
+
     def param_names(self) -> list[str]:
         """``ctrlFtsmc.<name>`` for every parameter of the app."""
         return [f"{self.PARAM_GROUP}.{n}" for n in self._params]

@@ -269,3 +269,18 @@ def test_firmware_type_mirrors_match_the_stub_headers(tmp_path):
         mirror = mirrors[cname]
         got = ct.sizeof(mirror) if field == "sizeof" else getattr(mirror, field).offset
         assert got == int(value), line
+
+
+def test_vehicle_param_and_log_tables_reach_the_c_app(gains, build_dir):
+    """Installed in a VirtualCrazyflie, ctrlFtsmc.* / ctrlFtsmcLog.* are the C variables."""
+    from sitl.vehicle import VirtualCrazyflie
+
+    c = CFtsmcController(gains, build_dir)
+    v = VirtualCrazyflie(oot_controller=c)
+    assert v.params.get("ctrlFtsmc.k1") == pytest.approx(gains.pos_obs.k1)
+    v.params.set("ctrlFtsmc.k1", 2.5)
+    assert c.get_param("k1") == pytest.approx(2.5)
+    v.params.set("ctrlFtsmc.m2", 7)
+    assert c.get_param("m2") == 7
+    assert "ctrlFtsmcLog.fallback" in v.log
+    assert v.log.get("ctrlFtsmcLog.mode") == c.log_value("mode")
