@@ -431,6 +431,10 @@ def run_sweep(cfg: SweepConfig, workers: int | None = None, chunk: int = 2000,
     n_chunks = workers * math.ceil(n / (workers * max(1, chunk)))
     parts_spec = chunks(n, max(1, math.ceil(n / n_chunks)))
     t0 = time.perf_counter()
+    if backend == "numba" and engine == "process":
+        from sitl.batch_numba import warm_up
+
+        warm_up()          # compile (or load the cache) once, before the workers fork
     parts: list[ChunkResult] = []
     done = 0
     if engine == "process":

@@ -12,10 +12,23 @@ caller reads (``plant.X``, ``cascade.pos.E``, ``cascade.att.Y``, ``pos_settle``,
 holds what the numpy backend would hold, and the two backends can be mixed call by call.
 
 The operations follow `sitl.batch` step by step (same formulas, same order of the floating-point
-operations; ``fastmath`` off), except that sin/cos come from libm instead of the half-angle
-tangent of ``_RigidBodyBatch._sincos`` (the two agree to ≈ 1 ulp), so the backends agree with each
-other and with the scalar reference `cfctl.control.cascade.Cascade` to rtol 1e-9 over seconds of
-flight (``tests/unit/test_batch_numba.py``).
+operations; ``fastmath`` off; numpy's error model, so a division by zero gives inf/nan as there),
+except the trigonometry: sin/cos of the present angles come from libm (the numpy backend: the
+half-angle tangent of ``_RigidBodyBatch._sincos``, ≈ 1 ulp apart), and those of the RK4 stage
+angles from the angle-addition formula with short Taylor polynomials of the stage increment
+(`_shift`, ≈ 1 ulp from libm; libm itself for increments ≥ 1/16 rad). The backends agree with
+each other and with the scalar reference `cfctl.control.cascade.Cascade` to rtol 1e-9 over
+seconds of flight, guards active or not (``tests/unit/test_batch_numba.py``); a vehicle whose
+errors chatter at the level of a settling band can still cross it at another tick (the sgn terms
+amplify last-bit differences; see ``docs/sweep.md``). The vehicle
+state is packed into one (54, N) array per call (`_Z_ROWS`), so the kernel takes few arguments.
+
+Throughput (``bench/bench_batch.py``, ``bench/README.md``): ≈ 340 ns per vehicle-step on one core
+of the 2-core Xeon the figures were measured on, about 1.3–1.4× the numpy backend. The kernel is
+throughput bound on scalar instructions (measured: ≈ 80 ns in the 12 exp + 6 log of the two
+reaching laws, ≈ 30 ns in the other libm calls, the rest plain arithmetic and sqrt/division),
+whereas numpy runs the same arithmetic 8 lanes wide (AVX-512); more needs the vehicles in SIMD
+lanes (branch-free loop bodies and vectorised exp/log/sin/cos), not more scalar tuning.
 
 Not covered (the numpy backend runs these): `sitl.batch.TranslationalBatch` (system (11)) and
 time-varying references (``BatchReference.fn``).
