@@ -42,7 +42,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--backend", choices=BACKENDS, default="auto",
                    help="simulator of each chunk: numba (compiled kernel, pip install 'cfctl[fast]'), "
                         "numpy, or auto (default: numba if installed, else numpy; translational "
-                        "always numpy); the results are the same")
+                        "always numpy); the same computation up to last-bit differences "
+                        "(docs/sweep.md)")
     p.add_argument("--case", default=None, metavar="JSON",
                    help='run one given initial condition, e.g. \'{"p0":[1,0,0],"v0":[9,0,0]}\'')
     p.add_argument("--index", type=int, default=None,

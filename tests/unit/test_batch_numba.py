@@ -224,3 +224,20 @@ def test_sweep_summaries_identical_with_both_backends():
         np.testing.assert_allclose(getattr(res["numba"], name), getattr(res["numpy"], name), rtol=RTOL)
     with pytest.raises(InputError):
         run_sweep(replace(base, model="translational", backend="numba"), workers=1)
+
+
+def test_numpy_ticks_then_compiled_run_continue_the_same_loop():
+    """`step` (numpy) for a few ticks, then `run` (numba) on the same buffers = numpy throughout."""
+    gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
+    X0 = _initial(N, seed=8)
+    dist = SineDisturbance(phases=np.random.default_rng(3).uniform(0, 6.0, (6, N)))
+    sims = []
+    for backend in ("numpy", "numba"):
+        plant = IdealBatch(N, disturbance=dist)
+        plant.X[...] = X0
+        sim = BatchSim(plant, gains, BatchReference.hold([0.1, 0.0, 0.8]), backend=backend)
+        for _ in range(37):
+            sim.step()
+        sim.run(0.5)
+        sims.append(sim)
+    _same(*sims)
