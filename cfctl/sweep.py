@@ -19,7 +19,9 @@ attitude from `cfctl.control.bounds` with L = A ω.
 
 Chunks of vehicles run in parallel (``concurrent.futures.ProcessPoolExecutor`` over all cores
 by default); `run_chunk` is a pure function of (config, start, count), so the same chunks can be
-handed to Dask or Ray (``engine="dask"``/``"ray"``, imported only when asked for).
+handed to Dask or Ray (``engine="dask"``/``"ray"``, imported only when asked for). Each chunk runs
+on the numpy batch (`sitl.batch`) or the compiled kernel (`sitl.batch_numba`), ``backend`` =
+``numpy`` / ``numba`` / ``auto`` (`sweep_backend`).
 """
 
 from __future__ import annotations
