@@ -37,6 +37,7 @@ from cfctl.link.base import (
     AttitudeCommand,
     FullStateSetpoint,
     Link,
+    LinkHealth,
     State,
 )
 from cfctl.mission import Mission
@@ -156,6 +157,7 @@ class FlightRunner:
         self._max_tilt = 0.0
         self._low_batt_since: float | None = None
         self._stops_sent = 0
+        self._health = LinkHealth()
         self._t0 = 0.0
         self._phase = "preflight"
         diag_cols = self._diagnostic_columns()
@@ -177,10 +179,12 @@ class FlightRunner:
         return self.link.now() - self._t0
 
     def _fresh_state(self) -> State:
+        """The newest telemetry, or LinkLost; also samples the link health for this tick."""
         s = self.link.state()
-        age = self.link.health().telemetry_age_s
-        if s is None or age > self.options.link_loss_timeout_s:
-            raise LinkLost(f"no telemetry for {age:.2f} s (limit {self.options.link_loss_timeout_s} s)")
+        self._health = h = self.link.health()
+        if s is None or h.telemetry_age_s > self.options.link_loss_timeout_s:
+            raise LinkLost(f"no telemetry for {h.telemetry_age_s:.2f} s "
+                           f"(limit {self.options.link_loss_timeout_s} s)")
         return s
 
     def _check_safety(self, s: State) -> None:
@@ -210,7 +214,7 @@ class FlightRunner:
 
     def _row(self, t: float, s: State, ref: Reference | None, cmd: AttitudeCommand | None,
              diag: dict[str, float] | None) -> dict[str, object]:
-        h = self.link.health()
+        h = self._health
         row: dict[str, object] = {
             "t_s": t, "phase": self._phase,
             "x_m": s.x_m, "y_m": s.y_m, "z_m": s.z_m,
@@ -235,7 +239,7 @@ class FlightRunner:
         return row
 
     def _publish(self, t: float, s: State, ref: Reference | None, mission_t: float) -> None:
-        h = self.link.health()
+        h = self._health
         self.snapshot = FlightSnapshot(t, self._phase, mission_t, self.mission.duration_s, s, ref,
                                        h.telemetry_age_s, h.latency_ms)
         if self._on_tick is not None:

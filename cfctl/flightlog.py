@@ -52,14 +52,19 @@ def software_versions() -> dict[str, str]:
     }
 
 
-def _fmt(v: object) -> str:
-    if isinstance(v, (float, np.floating)):
-        v = float(v)  # numpy scalars would print as "np.float64(…)"
-        if math.isnan(v):
-            return ""
-        return repr(round(v, 9)) if abs(v) < 1e15 else repr(v)
-    if isinstance(v, np.integer):
-        return str(int(v))
+def _cell(v: object) -> object:
+    """A CSV cell: Python floats and ints go to the csv module as they are (it prints them
+    exactly, in C); NaN becomes an empty cell; numpy scalars become Python numbers."""
+    t = type(v)
+    if t is float:
+        return "" if v != v else v
+    if t is int or t is str:
+        return v
+    if isinstance(v, np.floating):
+        v = float(v)
+        return "" if v != v else v
+    if isinstance(v, (np.integer, bool)):
+        return int(v)
     return str(v)
 
 
@@ -90,10 +95,10 @@ class FlightLogWriter:
 
     def write(self, row: Mapping[str, object]) -> None:
         """Append one row (missing columns stay empty; unknown keys are an error) and flush."""
-        out = [""] * len(self.columns)
+        out: list[object] = [""] * len(self.columns)
         index = self._index
         for k, v in row.items():
-            out[index[k]] = _fmt(v)
+            out[index[k]] = _cell(v)
         self._csv.writerow(out)
         self._file.flush()
         self.rows += 1
