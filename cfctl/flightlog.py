@@ -10,6 +10,7 @@ from __future__ import annotations
 import csv
 import math
 import platform
+import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
@@ -68,6 +69,10 @@ def _cell(v: object) -> object:
     return str(v)
 
 
+_NEEDS_QUOTING = re.compile(r'[,"\r\n\0]').search
+"""Characters for which the csv module (excel dialect) quotes or rejects a cell."""
+
+
 class FlightLogWriter:
     """Write rows to ``path`` (CSV) and the sidecar next to it."""
 
@@ -82,6 +87,7 @@ class FlightLogWriter:
         self.meta["columns"] = list(self.columns)
         self.rows = 0
         self._index = {c: i for i, c in enumerate(self.columns)}
+        self._blank = [""] * len(self.columns)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file = self.path.open("w", newline="", encoding="utf-8")
@@ -94,12 +100,33 @@ class FlightLogWriter:
         self._write_meta()
 
     def write(self, row: Mapping[str, object]) -> None:
-        """Append one row (missing columns stay empty; unknown keys are an error) and flush."""
-        out: list[object] = [""] * len(self.columns)
+        """Append one row (missing columns stay empty; unknown keys are an error) and flush.
+
+        The line is joined here rather than by ``csv.writer`` (a third of the cost per row):
+        the text is the same — floats and ints as ``str`` (exact), NaN empty — and a row with a
+        text cell the csv module would quote goes through ``csv.writer`` instead.
+        """
+        out = self._blank.copy()
         index = self._index
+        plain = True
         for k, v in row.items():
-            out[index[k]] = _cell(v)
-        self._csv.writerow(out)
+            t = type(v)
+            if t is float:
+                out[index[k]] = repr(v) if v == v else ""
+            elif t is int:
+                out[index[k]] = str(v)
+            else:
+                c = _cell(v)
+                if type(c) is str:
+                    if _NEEDS_QUOTING(c):
+                        plain = False
+                    out[index[k]] = c
+                else:
+                    out[index[k]] = str(c)
+        if plain:
+            self._file.write(",".join(out) + "\r\n")
+        else:
+            self._csv.writerow(out)
         self._file.flush()
         self.rows += 1
 
