@@ -54,7 +54,8 @@ class PowerStage:
         """Requested commands before compensation and cap (``motor.mXreq``)."""
         self.pwm = (0, 0, 0, 0)
         """Final PWM ratios (``motor.mX``)."""
-        self._vcache: dict[int, float] = {}
+        self._vtab: list[float | None] = [None] * 65536
+        """Motor voltage per command 0…65535, filled on first use (a flight visits thousands)."""
 
     def filter_vbat(self, vbat: float) -> None:
         """One 1 kHz step of the firmware's supply-voltage low-pass."""
@@ -79,12 +80,10 @@ class PowerStage:
         self.req = tuple(int(min(max(n, 0.0), 1.0) * 65535.0) for n in forces)  # type: ignore[assignment]
 
     def _voltage(self, cmd: int) -> float:
-        v = self._vcache.get(cmd)
+        """Motor voltage for a command 0…65535 (``cubic⁻¹``, tabulated)."""
+        v = self._vtab[cmd]
         if v is None:
-            if len(self._vcache) > 4096:
-                self._vcache.clear()
-            v = invert_cubic(self.prop, cmd / 65535.0 * self.tmax)
-            self._vcache[cmd] = v
+            v = self._vtab[cmd] = invert_cubic(self.prop, cmd / 65535.0 * self.tmax)
         return v
 
     def compensated(self, cmd: int) -> int:
@@ -108,12 +107,28 @@ class PowerStage:
                 m1 = m2 = m3 = m4 = 0
             else:
                 k = 65535.0 / vb
-                cache = self._vcache
+                tab = self._vtab
                 volt = self._voltage
-                m1 = 0 if m1 < tmin else int((cache.get(m1) or volt(m1 if m1 < 65535 else 65535)) * k)
-                m2 = 0 if m2 < tmin else int((cache.get(m2) or volt(m2 if m2 < 65535 else 65535)) * k)
-                m3 = 0 if m3 < tmin else int((cache.get(m3) or volt(m3 if m3 < 65535 else 65535)) * k)
-                m4 = 0 if m4 < tmin else int((cache.get(m4) or volt(m4 if m4 < 65535 else 65535)) * k)
+                if m1 < tmin:
+                    m1 = 0
+                else:
+                    m1 = m1 if m1 < 65535 else 65535
+                    m1 = int((tab[m1] or volt(m1)) * k)
+                if m2 < tmin:
+                    m2 = 0
+                else:
+                    m2 = m2 if m2 < 65535 else 65535
+                    m2 = int((tab[m2] or volt(m2)) * k)
+                if m3 < tmin:
+                    m3 = 0
+                else:
+                    m3 = m3 if m3 < 65535 else 65535
+                    m3 = int((tab[m3] or volt(m3)) * k)
+                if m4 < tmin:
+                    m4 = 0
+                else:
+                    m4 = m4 if m4 < 65535 else 65535
+                    m4 = int((tab[m4] or volt(m4)) * k)
         else:
             m1, m2, m3, m4 = (m if m >= tmin else 0 for m in (m1, m2, m3, m4))
         hi = max(m1, m2, m3, m4)
