@@ -344,7 +344,8 @@ class FlightRunner:
                     self.controller.reset(meas)
                 roll, pitch, yawrate, thrust, diag = self.controller.step(ref, meas, self.dt)
                 cmd = AttitudeCommand(roll, pitch, yawrate, thrust)
-                if not all(math.isfinite(v) for v in (roll, pitch, yawrate, thrust)):
+                isfinite = math.isfinite
+                if not (isfinite(roll) and isfinite(pitch) and isfinite(yawrate) and isfinite(thrust)):
                     raise SafetyAbort(f"controller produced a non-finite command {cmd}")
                 self.link.send_attitude(cmd)
             else:

@@ -26,6 +26,7 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -217,6 +218,11 @@ class _Piece:
     kind: str
     params: object = None
 
+    @cached_property
+    def _step_times(self) -> tuple[list[float], ...]:
+        """Step times per axis of a "steps" piece (``eval`` runs at the control rate)."""
+        return tuple([t for t, _ in steps] if steps is not None else [] for steps in self.params)
+
     def eval(self, tau: float) -> list[tuple[float, float, float]]:
         if self.kind == "const":
             return [(p, 0.0, 0.0) for p in self.start]
@@ -226,8 +232,7 @@ class _Piece:
                 if steps is None:
                     out.append((self.start[i], 0.0, 0.0))
                 else:
-                    times = [t for t, _ in steps]
-                    k = bisect.bisect_right(times, tau) - 1
+                    k = bisect.bisect_right(self._step_times[i], tau) - 1
                     out.append((steps[max(k, 0)][1], 0.0, 0.0))
             return out
         if self.kind == "cosine":
@@ -314,11 +319,15 @@ class Mission:
     def duration_s(self) -> float:
         return self.pieces[-1].t1
 
+    @cached_property
+    def _starts(self) -> list[float]:
+        """Start times of the pieces (for the bisection in `reference`)."""
+        return [p.t0 for p in self.pieces]
+
     def reference(self, t: float) -> Reference:
         """Desired p, ṗ, p̈, ψ, ψ̇, ψ̈ at mission time ``t`` (clamped to the mission)."""
         t = min(max(t, 0.0), self.duration_s)
-        starts = [p.t0 for p in self.pieces]
-        piece = self.pieces[max(bisect.bisect_right(starts, t) - 1, 0)]
+        piece = self.pieces[max(bisect.bisect_right(self._starts, t) - 1, 0)]
         (x, y, z, yaw) = piece.eval(t - piece.t0)
         return Reference(p=(x[0], y[0], z[0]), v=(x[1], y[1], z[1]), a=(x[2], y[2], z[2]),
                          yaw=yaw[0], yaw_rate=yaw[1], yaw_acc=yaw[2])

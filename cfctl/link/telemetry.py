@@ -7,10 +7,10 @@ through the same conversion.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
-from cfctl import units
 from cfctl.link.base import State
 
 LOG_TYPE_SIZES = {
@@ -78,21 +78,30 @@ def state_from_log(values: Mapping[str, float], t_s: float) -> State:
     ``stateEstimate.pitch`` is published with the legacy inverted sign; ``gyro.*`` is a
     right-handed body rate in deg/s.
     """
+    # Called for every telemetry update: positional arguments and inlined unit conversions
+    # (the same expressions as `units.rad` / `units.pitch_from_firmware`).
+    get = values.get
+    r = _DEG2RAD
     return State(
-        t_s=t_s,
-        x_m=float(values["stateEstimate.x"]),
-        y_m=float(values["stateEstimate.y"]),
-        z_m=float(values["stateEstimate.z"]),
-        vx_mps=float(values["stateEstimate.vx"]),
-        vy_mps=float(values["stateEstimate.vy"]),
-        vz_mps=float(values["stateEstimate.vz"]),
-        roll_rad=units.rad(values["stateEstimate.roll"]),
-        pitch_rad=units.pitch_from_firmware(values["stateEstimate.pitch"]),
-        yaw_rad=units.rad(values["stateEstimate.yaw"]),
-        wx_radps=units.rad(values["gyro.x"]),
-        wy_radps=units.rad(values["gyro.y"]),
-        wz_radps=units.rad(values["gyro.z"]),
-        vbat_v=float(values.get("pm.vbat", float("nan"))),
-        supervisor_info=int(values.get("supervisor.info", 0)),
-        motor_cmd=tuple(int(values.get(f"motor.m{i}", 0)) for i in range(1, 5)),
+        t_s,
+        float(values["stateEstimate.x"]),
+        float(values["stateEstimate.y"]),
+        float(values["stateEstimate.z"]),
+        float(values["stateEstimate.vx"]),
+        float(values["stateEstimate.vy"]),
+        float(values["stateEstimate.vz"]),
+        values["stateEstimate.roll"] * r,
+        -(values["stateEstimate.pitch"] * r),
+        values["stateEstimate.yaw"] * r,
+        values["gyro.x"] * r,
+        values["gyro.y"] * r,
+        values["gyro.z"] * r,
+        float(get("pm.vbat", _NAN)),
+        int(get("supervisor.info", 0)),
+        (int(get("motor.m1", 0)), int(get("motor.m2", 0)), int(get("motor.m3", 0)),
+         int(get("motor.m4", 0))),
     )
+
+
+_DEG2RAD = math.pi / 180.0
+_NAN = float("nan")
