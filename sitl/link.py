@@ -76,6 +76,8 @@ def _block_sampler(log, block: LogBlock, estimator=None, tick=None):
         else:
             raw = [float(g()) for g in getters]
         out = dict(zip(fast_names, unpack(fmt, pack(fmt, *raw)), strict=True))
+        if not slow:  # already in block order
+            return out
         for name, var, t in slow:
             out[name] = fetch_as(t, var.value())
         return {n: out[n] for n in names}

@@ -91,6 +91,17 @@ class Estimator:
             s = self._hist[0]
         else:
             b = self._body
+            if not self.noise:
+                # The perfect estimate (the common case, every controller tick): straight from
+                # the body, the same expressions as below without the intermediate tuple.
+                self._truth = None  # no stored specific force: `acc_body` computes it
+                yaw = b.ps * RAD2DEG
+                if yaw > 180.0 or yaw <= -180.0:
+                    yaw = math.remainder(yaw, 360.0)
+                self.x, self.y, self.z, self.vx, self.vy, self.vz = b.x, b.y, b.z, b.vx, b.vy, b.vz
+                self.roll, self.pitch, self.yaw = b.ph * RAD2DEG, -b.th * RAD2DEG, yaw
+                self.gyro_x, self.gyro_y, self.gyro_z = b.p * RAD2DEG, b.q * RAD2DEG, b.r * RAD2DEG
+                return
             s = (b.x, b.y, b.z, b.vx, b.vy, b.vz, b.ph, b.th, b.ps, b.p, b.q, b.r, None)
         self._truth = s
         x, y, z, vx, vy, vz, ph, th, ps, p, q, r, _ = s

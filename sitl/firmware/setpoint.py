@@ -17,7 +17,7 @@ import math
 import struct
 
 from sitl.firmware.commander import PRIORITY_CRTP, Commander
-from sitl.firmware.types import Attitude, Quaternion, Vec3, mode_of
+from sitl.firmware.types import ZERO_VEC, Attitude, Quaternion, Vec3, mode_of
 
 A, V, D = 1, 2, 0  # StabMode ABS, VELOCITY, DISABLE
 
@@ -85,7 +85,7 @@ class RpytDecoder:
                        yaw if myaw == A else 0.0)
         rate = Attitude(roll if mroll == V else 0.0, pitch if mpitch == V else 0.0,
                         -yaw if myaw == V else 0.0)
-        position = velocity = Vec3()
+        position = velocity = ZERO_VEC  # immutable: the shared zero instead of a new one per packet
         if self.pos_set and thrust != 0.0:
             mx = my = mz = A
             mroll = mpitch = D
