@@ -94,9 +94,20 @@ class Motors:
             return
         self.vbat = vbat
         if self._mode is not ThrustMode.IDEAL:
-            m1, m2, m3, m4 = self.pwm
-            sf = self.static_force
-            self.ss1, self.ss2, self.ss3, self.ss4 = sf(m1), sf(m2), sf(m3), sf(m4)
+            # `static_force` of the four PWMs, inlined (every 10 ms): the same expressions —
+            # duty first, then × V_bat — through the prop's cubic, clamped at 0
+            pr = self._prop
+            c0, c1, c2, c3 = pr.c0, pr.c1, pr.c2, pr.c3
+            sh, sc = self._shift, self._scale
+            out = []
+            for m in self.pwm:
+                if m <= 0:
+                    out.append(0.0)
+                    continue
+                v = ((m >> sh) * sc) * vbat
+                f = c0 + v * (c1 + v * (c2 + v * c3))
+                out.append(f if f > 0.0 else 0.0)
+            self.ss1, self.ss2, self.ss3, self.ss4 = out
 
     def step(self) -> None:
         """Advance the lag by one tick and update u1 [N] and M [N·m]."""
