@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cfctl.control.cascade import LoopTiming
 from cfctl.control.gains import FtsmcGains
 
 __all__ = [
@@ -577,12 +578,9 @@ class BatchCascade:
         self.gains = gains
         self.n = n
         self.tick_hz = tick_hz
-        pr = gains.pos_rate_hz if pos_rate_hz is None else pos_rate_hz
-        ar = gains.att_rate_hz if att_rate_hz is None else att_rate_hz
-        self.pos_div = max(1, round(tick_hz / pr))
-        self.att_div = max(1, round(tick_hz / ar))
-        self.pos_dt = self.pos_div / tick_hz
-        self.att_dt = self.att_div / tick_hz
+        timing = LoopTiming.of(gains, tick_hz, pos_rate_hz, att_rate_hz)
+        self.pos_div, self.att_div = timing.pos_div, timing.att_div
+        self.pos_dt, self.att_dt = timing.pos_dt, timing.att_dt
         self.pos = _LoopBuffers(n)
         self.att = _LoopBuffers(n)
         e = np.empty

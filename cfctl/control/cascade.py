@@ -37,6 +37,26 @@ class CascadeOutput:
         return self.pos.fallback or self.att.fallback
 
 
+@dataclass(frozen=True, slots=True)
+class LoopTiming:
+    """How a tick-rate cascade runs its two loops: every ``*_div`` ticks, with period ``*_dt`` [s]."""
+
+    pos_div: int
+    att_div: int
+    pos_dt: float
+    att_dt: float
+
+    @classmethod
+    def of(cls, gains: FtsmcGains, tick_hz: float, pos_rate_hz: float | None = None,
+           att_rate_hz: float | None = None) -> LoopTiming:
+        """Loop rates from ``gains`` unless given; each rounded to an integer divisor of ``tick_hz``."""
+        pr = gains.pos_rate_hz if pos_rate_hz is None else pos_rate_hz
+        ar = gains.att_rate_hz if att_rate_hz is None else att_rate_hz
+        pos_div = max(1, round(tick_hz / pr))
+        att_div = max(1, round(tick_hz / ar))
+        return cls(pos_div, att_div, pos_div / tick_hz, att_div / tick_hz)
+
+
 class Cascade:
     """Position loop → attitude loop, each at its own rate (integer divisors of the tick rate)."""
 
@@ -44,12 +64,9 @@ class Cascade:
                  pos_rate_hz: float | None = None, att_rate_hz: float | None = None):
         self.gains = gains
         self.tick_hz = tick_hz
-        pr = gains.pos_rate_hz if pos_rate_hz is None else pos_rate_hz
-        ar = gains.att_rate_hz if att_rate_hz is None else att_rate_hz
-        self.pos_div = max(1, round(tick_hz / pr))
-        self.att_div = max(1, round(tick_hz / ar))
-        self.pos_dt = self.pos_div / tick_hz
-        self.att_dt = self.att_div / tick_hz
+        timing = LoopTiming.of(gains, tick_hz, pos_rate_hz, att_rate_hz)
+        self.pos_div, self.att_div = timing.pos_div, timing.att_div
+        self.pos_dt, self.att_dt = timing.pos_dt, timing.att_dt
         self.reset()
 
     def reset(self) -> None:

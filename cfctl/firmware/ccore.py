@@ -17,6 +17,7 @@ import subprocess
 import tempfile
 from pathlib import Path
 
+from cfctl.control.cascade import LoopTiming
 from cfctl.control.gains import FtsmcGains, ObserverGains, SmcGains
 from cfctl.errors import CfctlError
 
@@ -254,12 +255,9 @@ class CCascadeController:
         self.core = core or load_core()
         self.gains = gains
         self.cg = c_gains(gains)
-        pr = gains.pos_rate_hz if pos_rate_hz is None else pos_rate_hz
-        ar = gains.att_rate_hz if att_rate_hz is None else att_rate_hz
-        self.pos_div = max(1, round(tick_hz / pr))
-        self.att_div = max(1, round(tick_hz / ar))
-        self.pos_dt = self.pos_div / tick_hz
-        self.att_dt = self.att_div / tick_hz
+        timing = LoopTiming.of(gains, tick_hz, pos_rate_hz, att_rate_hz)
+        self.pos_div, self.att_div = timing.pos_div, timing.att_div
+        self.pos_dt, self.att_dt = timing.pos_dt, timing.att_dt
         self.c = CCascade()
         self._ref = CReference()
         self._meas = CMeasurement()

@@ -21,34 +21,14 @@ from sitl.batch import (
     IdealBatch,
     SineDisturbance,
 )
+from tests.batch_reference import random_initial, scalar_run
 
 N = 6
 DURATION = 2.0
 
 
-def _initial(n: int, seed: int = 3) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    X = np.zeros((12, n))
-    X[0:3] = rng.uniform(-1.0, 1.0, (3, n))
-    X[3:6] = rng.uniform(-3.0, 3.0, (3, n))
-    X[6:8] = rng.uniform(-0.3, 0.3, (2, n))
-    X[8] = rng.uniform(-0.5, 0.5, n)
-    X[9:12] = rng.uniform(-1.0, 1.0, (3, n))
-    return X
-
-
-def _scalar_run(gains, x0, p_d, dist, steps, dt=1e-3):
-    casc = Cascade(gains, tick_hz=1.0 / dt, pos_rate_hz=1.0 / dt, att_rate_hz=1.0 / dt)
-    par = ScalarIdealParams(gains.mass_kg, gains.inertia, gains.g)
-    x = list(x0)
-    ref = Reference(tuple(p_d))
-    t = 0.0
-    for _ in range(steps):
-        meas = Measurement(tuple(x[0:3]), tuple(x[3:6]), tuple(x[6:9]), tuple(x[9:12]))
-        out = casc.step(ref, meas)
-        x = rk4_step(x, t, dt, out.thrust_n, out.torque, dist, par)
-        t += dt
-    return np.array(x), casc
+_initial = random_initial
+_scalar_run = scalar_run
 
 
 @pytest.mark.parametrize("disturbed", [False, True])

@@ -19,10 +19,7 @@ except ImportError:  # pragma: no cover - depends on the environment
     pytest.skip("numba is not installed (pip install 'cfctl[fast]'): compiled backend not tested",
                 allow_module_level=True)
 
-from cfctl.control.cascade import Cascade  # noqa: E402
-from cfctl.control.ideal import IdealParams as ScalarIdealParams  # noqa: E402
-from cfctl.control.ideal import rk4_step  # noqa: E402
-from cfctl.control.types import Measurement, Reference  # noqa: E402
+from tests.batch_reference import random_initial, scalar_run  # noqa: E402
 
 N = 6
 RTOL, ATOL = 1e-9, 1e-11
@@ -32,30 +29,8 @@ def _no_dist(t):
     return (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
 
 
-def _initial(n: int, seed: int = 3) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    X = np.zeros((12, n))
-    X[0:3] = rng.uniform(-1.0, 1.0, (3, n))
-    X[3:6] = rng.uniform(-3.0, 3.0, (3, n))
-    X[6:8] = rng.uniform(-0.3, 0.3, (2, n))
-    X[8] = rng.uniform(-0.5, 0.5, n)
-    X[9:12] = rng.uniform(-1.0, 1.0, (3, n))
-    return X
-
-
-def _scalar_run(gains, x0, p_d, dist, steps, dt=1e-3):
-    """The scalar reference: `Cascade` (both loops at 1/dt) + `rk4_step` of the ideal model."""
-    casc = Cascade(gains, tick_hz=1.0 / dt, pos_rate_hz=1.0 / dt, att_rate_hz=1.0 / dt)
-    par = ScalarIdealParams(gains.mass_kg, gains.inertia, gains.g)
-    x = list(x0)
-    ref = Reference(tuple(p_d))
-    t = 0.0
-    for _ in range(steps):
-        meas = Measurement(tuple(x[0:3]), tuple(x[3:6]), tuple(x[6:9]), tuple(x[9:12]))
-        out = casc.step(ref, meas)
-        x = rk4_step(x, t, dt, out.thrust_n, out.torque, dist, par)
-        t += dt
-    return np.array(x), casc
+_initial = random_initial
+_scalar_run = scalar_run
 
 
 def _pair(make_plant, gains, p_d, X0, duration, **kw):
