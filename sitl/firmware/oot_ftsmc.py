@@ -131,6 +131,7 @@ class FtsmcOotController:
             (sensors.gyro.x * _D2R, sensors.gyro.y * _D2R, sensors.gyro.z * _D2R),
         )
         ref = self._reference(setpoint, meas)
+        self.cascade.tick = tick  # loops run on the firmware's tick, as RATE_DO_EXECUTE does
         out = self.cascade.step(ref, meas)
         self.last = out
         return Control.force_torque(out.thrust_n, *out.torque)

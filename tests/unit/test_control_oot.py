@@ -44,7 +44,7 @@ def test_protocol_and_stop_resets():
     assert out.mode == ControlMode.FORCE_TORQUE
     np.testing.assert_allclose([out.thrust_si, out.torque_x, out.torque_y, out.torque_z],
                                [G.mass_kg * 9.81, 0, 0, 0], atol=1e-12)
-    assert c.cascade.tick == 1
+    assert c.last is not None
     out = c.update(NULL_SETPOINT, se, st, 2)
     assert (out.thrust_si, out.torque_x, out.torque_y, out.torque_z) == (0.0, 0.0, 0.0, 0.0)
     assert c.cascade.tick == 0 and c.last is None
