@@ -33,6 +33,16 @@ def _pyplot():
     return plt
 
 
+def _save(plt, fig, out: str | Path) -> Path:
+    """Lay out, write the PNG (creating its folder) and release the figure."""
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
 OBSERVER_RE = re.compile(r"^d[12][a-z]+_hat")
 SURFACE_RE = re.compile(r"^s[12][a-z]+$")
 
@@ -98,12 +108,7 @@ def plot_log(log: FlightLog, out: str | Path, compare: FlightLog | None = None,
     if compare is not None:
         head += f"  —  dashed: {compare.path}"
     fig.suptitle(head, fontsize=9)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, out)
 
 
 def plot_histogram(samples: Mapping[str, np.ndarray], bounds: Mapping[str, float], out: str | Path,
@@ -126,12 +131,7 @@ def plot_histogram(samples: Mapping[str, np.ndarray], bounds: Mapping[str, float
         ax.grid(True, alpha=0.3)
     axes[-1, 0].set_xlabel(xlabel)
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, out)
 
 
 def plot_scatter(samples: Mapping[str, np.ndarray], inputs: Mapping[str, np.ndarray],
@@ -162,9 +162,4 @@ def plot_scatter(samples: Mapping[str, np.ndarray], inputs: Mapping[str, np.ndar
                 ax.set_xlabel(c)
             ax.grid(True, alpha=0.3)
     fig.suptitle(title, fontsize=9)
-    fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return _save(plt, fig, out)
