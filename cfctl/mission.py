@@ -35,6 +35,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_valida
 
 from cfctl.control.types import Reference
 from cfctl.errors import InputError
+from cfctl.shipped import shipped_file
 
 AXES = ("x", "y", "z", "yaw")
 SEGMENT_KINDS = ("hold", "step", "steps", "cosine", "waypoints", "takeoff", "land")
@@ -399,9 +400,19 @@ def _check_geofence(mission: Mission, source: str) -> None:
         raise InputError(source, "takeoff.height_m", "unsafe altitude: outside the geofence")
 
 
-def load_mission(path: str | Path) -> Mission:
-    """Read and validate a mission YAML file."""
+def resolve_mission_path(path: str | Path) -> Path:
+    """A mission file by path, or a shipped mission by name (``paper_step`` or ``paper_step.yaml``)."""
     path = Path(path)
+    if path.exists() or path.parent != Path("."):
+        return path
+    name = path.name if path.suffix in (".yaml", ".yml") else f"{path.name}.yaml"
+    found = shipped_file("missions", name)
+    return found if found.is_file() else path
+
+
+def load_mission(path: str | Path) -> Mission:
+    """Read and validate a mission YAML file (a path, or the name of a shipped mission)."""
+    path = resolve_mission_path(path)
     source = str(path)
     try:
         text = path.read_text(encoding="utf-8")

@@ -25,10 +25,21 @@ from cfctl import units
 from cfctl.control.bounds import conditions
 from cfctl.control.gains import FtsmcGains, Limits, ObserverGains, SmcGains
 from cfctl.errors import InputError
+from cfctl.shipped import shipped_file
 
 SCHEMA_VERSION = 1
 FIRMWARE_GROUP = "ctrlFtsmc"
-DEFAULT_PARAMS_PATH = Path(__file__).resolve().parent.parent / "firmware_params" / "paper.yaml"
+DEFAULT_PARAMS_NAME = "paper.yaml"
+
+
+def default_params_path() -> Path:
+    """``firmware_params/paper.yaml`` of the checkout in the working directory, else the copy
+    installed with the package (``cfctl.firmware_params``)."""
+    return shipped_file("firmware_params", DEFAULT_PARAMS_NAME)
+
+
+DEFAULT_PARAMS_PATH = default_params_path()
+"""Resolved at import (tests and scripts read it); commands call `default_params_path` themselves."""
 
 
 class GainConditionWarning(UserWarning):
@@ -257,7 +268,7 @@ def parse(data: object, source: str = "<params>", strict: bool = False) -> Loade
 
 def load_params(path: str | Path | None = None, strict: bool = False) -> LoadedParams:
     """Read and validate a params file (default ``firmware_params/paper.yaml``)."""
-    path = Path(path) if path is not None else DEFAULT_PARAMS_PATH
+    path = Path(path) if path is not None else default_params_path()
     try:
         text = path.read_text()
     except OSError as exc:

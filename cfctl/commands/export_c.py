@@ -9,8 +9,7 @@ from pathlib import Path
 from rich.console import Console
 
 from cfctl.errors import InputError
-
-DEFAULT_PARAMS = Path("firmware_params/paper.yaml")
+from cfctl.params import default_params_path
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -19,7 +18,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
         description="Write an app folder (Makefile, Kbuild, app-config, C sources) that builds the "
                     "cascade into the Crazyflie firmware as its out-of-tree controller; the params "
                     "file gives the default gains of parameter group ctrlFtsmc.")
-    p.add_argument("--params", default=None, help=f"controller parameter file (default {DEFAULT_PARAMS})")
+    p.add_argument("--params", default=None,
+                   help="controller parameter file (default firmware_params/paper.yaml)")
     p.add_argument("--out", required=True, help="output folder (created; must be empty unless --force)")
     p.add_argument("--force", action="store_true", help="overwrite the files of an existing folder")
     return p
@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
     from cfctl.firmware.generator import export_app
     from cfctl.params import GainConditionWarning, load_params
 
-    path = Path(args.params) if args.params else DEFAULT_PARAMS
+    path = Path(args.params) if args.params else default_params_path()
     err = Console(stderr=True)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", GainConditionWarning)

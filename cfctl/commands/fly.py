@@ -15,8 +15,7 @@ from cfctl.errors import InputError
 from cfctl.flight import FlightOptions, FlightRunner, Mode
 from cfctl.link import default_uri, open_link
 from cfctl.mission import Mission, load_mission
-
-DEFAULT_PARAMS = Path("firmware_params/paper.yaml")
+from cfctl.params import default_params_path
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -30,7 +29,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="host: position FTSMC on this computer, RPYT to the firmware; "
                         "onboard: full cascade in the firmware, full-state setpoints")
     p.add_argument("--controller", choices=["ftsmc", "pid"], default="ftsmc")
-    p.add_argument("--params", default=None, help=f"controller parameter file (default {DEFAULT_PARAMS})")
+    p.add_argument("--params", default=None,
+                   help="controller parameter file (default firmware_params/paper.yaml)")
     p.add_argument("--log", default=None, help="CSV path (default logs/<mission>-<UTC time>.csv)")
     p.add_argument("--rate", type=float, default=None, help="control rate in Hz (default: mission's)")
     p.add_argument("--link-timeout", type=float, default=0.5,
@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--rate", str(args.rate), "must be between 1 and 500 Hz")
     if not 0.05 <= args.link_timeout <= 10.0:
         raise InputError("--link-timeout", str(args.link_timeout), "must be between 0.05 and 10 s")
-    params_path = Path(args.params) if args.params else DEFAULT_PARAMS
+    params_path = Path(args.params) if args.params else default_params_path()
     params = load_controller_params(params_path, console=Console(stderr=True))
     mode = Mode(args.mode)
     uri = args.uri or default_uri()

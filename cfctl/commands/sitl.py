@@ -8,9 +8,9 @@ import sys
 import threading
 
 from cfctl.errors import InputError
+from cfctl.params import default_params_path
 
 DEFAULT_PORT = 19850
-DEFAULT_PARAMS = "firmware_params/paper.yaml"
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -44,7 +44,7 @@ def _oot_factory(args):
         return None
     from cfctl.controllers import load_controller_params, make_onboard_controller
 
-    params = load_controller_params(args.params or DEFAULT_PARAMS)
+    params = load_controller_params(args.params or default_params_path())
     return lambda: make_onboard_controller(params, args.onboard_controller)
 
 
