@@ -6,10 +6,13 @@ ideal model (2)–(5) with the Sec. 5.1 disturbance. Two implementations run in 
 * ``optimised`` — `sitl.batch` (preallocated (12, N) state, in-place ufuncs, shared trig);
 * ``plain``     — the same equations written as straightforward numpy (a derivative function
   returning a new stacked array, temporaries everywhere), defined below;
-* ``numba``     — the compiled kernel `sitl.batch_numba` (``BatchSim(backend="numba")``: the
-  same closed loop including the settling bookkeeping), if numba is installed. Its JIT compile
-  (or on-disk cache load) is timed separately (``numba_first_call_s``) and excluded from the rates;
-  ``--parallel`` adds the ``prange`` variant at the largest N on all of numba's threads.
+* ``c``         — the C kernel `sitl.batch_native` (``BatchSim(backend="c")``: the same closed
+  loop including the settling bookkeeping, vehicles in SIMD lanes), if a C compiler is found;
+* ``numba``     — the numba kernel `sitl.batch_numba` (``backend="numba"``), if numba is installed.
+
+The compiled kernels' first call (C build or JIT compile, or their cache loads) is timed
+separately (``first_call_s``) and excluded from the rates; ``--parallel`` adds each compiled
+kernel at the largest N on all cores (numba's ``prange``; the C kernel on Python threads).
 
 Also the plant alone (``plant``: RK4 of (2)–(5) with fixed commands) for the numpy forms. Prints
 one JSON object (stdout) and a table (stderr). Run: ``python bench/bench_batch.py [--quick]``.
@@ -21,6 +24,7 @@ import argparse
 import functools
 import json
 import math
+import os
 import platform
 import sys
 import time
@@ -29,7 +33,15 @@ from dataclasses import replace
 import numpy as np
 
 from cfctl.control.gains import IDEAL_LIMITS, FtsmcGains
-from sitl.batch import BatchReference, BatchSim, IdealBatch, SineDisturbance
+from sitl.batch import (
+    COMPILED,
+    BatchReference,
+    BatchSim,
+    IdealBatch,
+    SineDisturbance,
+    backend_unavailable,
+    compiled_backend,
+)
 
 SIZES = (1, 100, 1000, 10_000)
 DT = 1e-3
@@ -184,15 +196,14 @@ def _rate(fn, n: int, steps: int, repeats: int) -> float:
     return n * steps / best
 
 
-def _numba_rate(gains, X0: np.ndarray, p_d: np.ndarray, steps: int, repeats: int,
-                threads: int = 1) -> float:
-    """Best-of-``repeats`` vehicle-steps/s of the compiled kernel over ``steps`` ticks (one call)."""
-    from sitl.batch_numba import advance
-
+def _compiled_rate(backend: str, gains, X0: np.ndarray, p_d: np.ndarray, steps: int, repeats: int,
+                   threads: int = 1) -> float:
+    """Best-of-``repeats`` vehicle-steps/s of compiled ``backend`` over ``steps`` ticks (one call)."""
+    advance = compiled_backend(backend).advance
     n = X0.shape[1]
     plant = IdealBatch(n, disturbance=SineDisturbance())
     plant.X[...] = X0
-    sim = BatchSim(plant, gains, BatchReference.hold(p_d), backend="numba")
+    sim = BatchSim(plant, gains, BatchReference.hold(p_d), backend=backend)
     advance(sim, 1, threads=threads)
     best = math.inf
     for _ in range(repeats):
@@ -202,22 +213,28 @@ def _numba_rate(gains, X0: np.ndarray, p_d: np.ndarray, steps: int, repeats: int
     return n * steps / best
 
 
-def _numba_first_call() -> float | None:
-    """Seconds of the first kernel call in this process (compile, or load of numba's cache)."""
-    try:
-        from sitl import batch_numba
-    except ImportError:
-        return None
-    batch_numba.warm_up()
-    return batch_numba.compile_seconds.get("serial")
+def _first_calls() -> dict[str, float]:
+    """Seconds of the first kernel call of each available compiled backend in this process (numba:
+    JIT compile or cache load; c: C build or cache load), which the rates exclude."""
+    out = {}
+    for b in COMPILED:
+        if backend_unavailable(b) is not None:
+            continue
+        t0 = time.perf_counter()
+        if b == "numba":
+            compiled_backend(b).warm_up()
+        else:
+            compiled_backend(b).library()
+        out[b] = time.perf_counter() - t0
+    return out
 
 
-def bench(sizes=SIZES, budget_vsteps: float = 2e6, repeats: int = 3, numba_budget: float = 1e7,
+def bench(sizes=SIZES, budget_vsteps: float = 2e6, repeats: int = 3, compiled_budget: float = 1e7,
           parallel: bool = False) -> dict:
     gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
     p_d = np.zeros((3, 1))
     rows = []
-    first_call = _numba_first_call()
+    first_calls = _first_calls()
     with np.errstate(all="ignore"):
         for n in sizes:
             steps = int(max(20, min(2000, budget_vsteps / n)))
@@ -239,33 +256,41 @@ def bench(sizes=SIZES, budget_vsteps: float = 2e6, repeats: int = 3, numba_budge
                    "closed_loop_ratio": closed_opt / closed_plain,
                    "plant_optimised": plant_opt, "plant_plain": plant_plain,
                    "plant_ratio": plant_opt / plant_plain}
-            if first_call is not None:
-                nsteps = int(max(20, min(20000, numba_budget / n)))
-                row["numba_steps"] = nsteps
-                row["closed_loop_numba"] = _numba_rate(gains, X0, p_d, nsteps, repeats)
-                row["numba_vs_optimised"] = row["closed_loop_numba"] / closed_opt
-                row["numba_vs_plain"] = row["closed_loop_numba"] / closed_plain
+            csteps = int(max(20, min(20000, compiled_budget / n)))
+            for b in first_calls:
+                rate = _compiled_rate(b, gains, X0, p_d, csteps, repeats)
+                row[f"{b}_steps"] = csteps
+                row[f"closed_loop_{b}"] = rate
+                row[f"{b}_vs_optimised"] = rate / closed_opt
+                row[f"{b}_vs_plain"] = rate / closed_plain
             rows.append(row)
-        par = None
-        if parallel and first_call is not None:
-            import numba
-
+        par = {}
+        if parallel:
             n = max(sizes)
-            threads = numba.get_num_threads()
-            t0 = time.perf_counter()
-            rate = _numba_rate(gains, _initial(n), p_d, int(max(20, min(20000, numba_budget / n))),
-                               repeats, threads=threads)
-            par = {"n": n, "threads": threads, "closed_loop_numba_parallel": rate,
-                   "wall_s_incl_compile": time.perf_counter() - t0}
+            for b in first_calls:
+                if b == "numba":
+                    import numba
+
+                    threads = numba.get_num_threads()
+                else:
+                    threads = os.cpu_count() or 1
+                rate = _compiled_rate(b, gains, _initial(n), p_d,
+                                      int(max(20, min(20000, compiled_budget / n))), repeats,
+                                      threads=threads)
+                par[b] = {"n": n, "threads": threads, "closed_loop": rate}
     out = {"benchmark": "bench_batch", "unit": "vehicle-steps/s (1 ms tick, one core)",
            "python": platform.python_version(), "numpy": np.__version__,
-           "machine": platform.processor() or platform.machine(), "results": rows}
-    if first_call is not None:
+           "machine": platform.processor() or platform.machine(), "results": rows,
+           "first_call_s": first_calls}
+    if "numba" in first_calls:
         import numba
 
         out["numba"] = numba.__version__
-        out["numba_first_call_s"] = first_call
-    if par is not None:
+    if "c" in first_calls:
+        lib = compiled_backend("c").library()
+        out["c_vector_math"] = lib.vector_math
+        out["c_fallback_reason"] = lib.fallback_reason
+    if par:
         out["parallel"] = par
     return out
 
@@ -289,11 +314,11 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller budget, one repeat")
     ap.add_argument("--parallel", action="store_true",
-                    help="also the prange kernel at the largest N on all of numba's threads")
+                    help="also the compiled kernels at the largest N on all cores")
     args = ap.parse_args(argv)
     diff = check_plain_matches()
     res = bench(budget_vsteps=3e5 if args.quick else 2e6, repeats=1 if args.quick else 3,
-                numba_budget=1e6 if args.quick else 1e7, parallel=args.parallel)
+                compiled_budget=1e6 if args.quick else 1e7, parallel=args.parallel)
     res["plain_vs_optimised_max_abs_diff"] = diff
     print(json.dumps(res))
     from rich.console import Console
@@ -301,27 +326,29 @@ def main(argv: list[str] | None = None) -> int:
 
     t = Table(title="bench_batch: vehicle-steps/s, one core (ideal model + FTDO-FTSMC cascade, 1 ms)")
     cols = ["N", "closed loop", "plain", "ratio", "plant only", "plain", "ratio"]
-    has_numba = "numba_first_call_s" in res
-    if has_numba:
-        cols += ["numba", "vs numpy", "vs plain"]
+    compiled = list(res["first_call_s"])
+    for b in compiled:
+        cols += [b, "vs numpy", "vs plain"]
     for c in cols:
         t.add_column(c, justify="right")
     for r in res["results"]:
         cells = [str(r["n"]), f"{r['closed_loop_optimised']:.3g}", f"{r['closed_loop_plain']:.3g}",
                  f"{r['closed_loop_ratio']:.2f}×", f"{r['plant_optimised']:.3g}",
                  f"{r['plant_plain']:.3g}", f"{r['plant_ratio']:.2f}×"]
-        if has_numba:
-            cells += [f"{r['closed_loop_numba']:.3g}", f"{r['numba_vs_optimised']:.2f}×",
-                      f"{r['numba_vs_plain']:.2f}×"]
+        for b in compiled:
+            cells += [f"{r[f'closed_loop_{b}']:.3g}", f"{r[f'{b}_vs_optimised']:.2f}×",
+                      f"{r[f'{b}_vs_plain']:.2f}×"]
         t.add_row(*cells)
-    Console(stderr=True).print(t)
-    if has_numba:
-        Console(stderr=True).print(f"numba {res['numba']}: first kernel call (JIT compile or cache load) "
-                                   f"{res['numba_first_call_s']:.2f} s, not in the rates")
-    if "parallel" in res:
-        pr = res["parallel"]
-        Console(stderr=True).print(f"numba prange, N = {pr['n']}, {pr['threads']} threads: "
-                                   f"{pr['closed_loop_numba_parallel']:.3g} vehicle-steps/s")
+    err = Console(stderr=True, width=200)
+    err.print(t)
+    for b, s in res["first_call_s"].items():
+        err.print(f"{b}: first kernel call (compile or cache load) {s:.2f} s, not in the rates")
+    if "c_vector_math" in res:
+        err.print(f"c: vector math (libmvec) {'on' if res['c_vector_math'] else 'off (scalar libm)'}")
+        if res.get("c_fallback_reason"):
+            err.print(res["c_fallback_reason"])
+    for b, pr in res.get("parallel", {}).items():
+        err.print(f"{b}, N = {pr['n']}, {pr['threads']} threads: {pr['closed_loop']:.3g} vehicle-steps/s")
     Console(stderr=True).print(f"plain baseline vs optimised after 300 ticks: max |ΔX| = {diff:.2e}")
     return 0
 

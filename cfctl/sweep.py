@@ -20,8 +20,9 @@ attitude from `cfctl.control.bounds` with L = A ω.
 Chunks of vehicles run in parallel (``concurrent.futures.ProcessPoolExecutor`` over all cores
 by default); `run_chunk` is a pure function of (config, start, count), so the same chunks can be
 handed to Dask or Ray (``engine="dask"``/``"ray"``, imported only when asked for). Each chunk runs
-on the numpy batch (`sitl.batch`) or the compiled kernel (`sitl.batch_numba`), ``backend`` =
-``numpy`` / ``numba`` / ``auto`` (`sweep_backend`).
+on the numpy batch (`sitl.batch`) or a compiled kernel (`sitl.batch_native` in C, built with
+the host compiler; `sitl.batch_numba`), ``backend`` = ``numpy`` / ``c`` / ``numba`` / ``auto``
+(`sweep_backend`).
 """
 
 from __future__ import annotations
@@ -42,9 +43,7 @@ from cfctl.errors import InputError
 
 MODELS = ("ideal", "cf2", "translational")
 ENGINES = ("process", "dask", "ray")
-BACKENDS = ("auto", "numpy", "numba")
-"""How each chunk is simulated: `sitl.batch` numpy (the reference), the compiled kernel of
-`sitl.batch_numba` (ideal and cf2 models), or auto (numba when installed and it covers the model)."""
+"""Where the chunks run: this machine's processes, or a Dask or Ray cluster."""
 POS_TOLS = (0.01, 0.001)
 ATT_TOLS = (0.01, 0.001)
 
@@ -116,24 +115,23 @@ class SweepConfig:
     rerun_flags: str = ""
     """Command-line flags that reproduce this configuration (for the printed re-run commands)."""
     backend: str = "auto"
-    """`BACKENDS`: numpy, numba or auto (``--backend``); both give the same results."""
+    """`sitl.batch.BACKENDS`: auto, numpy, numba or c (``--backend``); all give the same results."""
 
 
 def sweep_backend(cfg: SweepConfig) -> str:
-    """The backend the chunks of ``cfg`` run on (``numpy`` or ``numba``).
+    """The backend the chunks of ``cfg`` run on (`sitl.batch.BACKENDS` except auto).
 
-    ``auto`` → numba if it is installed and covers the model (ideal, cf2), else numpy; ``numba``
-    requested without numba installed, or for the translational model → `InputError` (exit 2).
+    ``auto`` → the fastest compiled backend available here if it covers the model (ideal, cf2),
+    else numpy; a compiled backend requested where it cannot run, or for the translational
+    model → `InputError` (exit 2).
     """
-    from sitl.batch import resolve_backend
+    from sitl.batch import COMPILED, resolve_backend
 
-    if cfg.backend not in BACKENDS:
-        raise InputError("--backend", cfg.backend, f"must be one of {', '.join(BACKENDS)}")
     used = resolve_backend(cfg.backend)
-    if used == "numba" and cfg.model == "translational":
-        if cfg.backend == "numba":
-            raise InputError("--backend", "numba", "the compiled kernel covers --model ideal and cf2; "
-                             "use --backend numpy (or auto) for --model translational")
+    if used in COMPILED and cfg.model == "translational":
+        if cfg.backend != "auto":
+            raise InputError("--backend", cfg.backend, "the compiled kernels cover --model ideal "
+                             "and cf2; use --backend numpy (or auto) for --model translational")
         used = "numpy"
     return used
 
@@ -308,7 +306,7 @@ class SweepResult:
     cpu_s: float
     workers: int
     backend: str = "numpy"
-    """Backend the chunks ran on (``numpy`` or ``numba``)."""
+    """Backend the chunks ran on (``numpy``, ``c`` or ``numba``)."""
 
     def bounds(self) -> dict[str, float]:
         g = self.cfg.gains
@@ -427,7 +425,7 @@ def run_sweep(cfg: SweepConfig, workers: int | None = None, chunk: int = 2000,
     n = cfg.n if cfg.cases is None else len(cfg.cases)
     if n < 1:
         raise InputError("--n", str(n), "must be ≥ 1")
-    backend = sweep_backend(cfg)          # fail early (numba requested but missing)
+    backend = sweep_backend(cfg)          # fail early (a compiled backend requested but missing)
     workers = workers or os.cpu_count() or 1
     # a multiple of the worker count, each chunk at most ``chunk`` vehicles (even load)
     n_chunks = workers * math.ceil(n / (workers * max(1, chunk)))
@@ -437,6 +435,8 @@ def run_sweep(cfg: SweepConfig, workers: int | None = None, chunk: int = 2000,
         from sitl.batch_numba import warm_up
 
         warm_up()          # compile (or load the cache) once, before the workers fork
+    elif backend == "c" and engine == "process" and workers > 1 and len(parts_spec) > 1:
+        run_chunk(replace(cfg, duration_s=1.0 / cfg.tick_hz), 0, 1)   # build the kernel once, here
     parts: list[ChunkResult] = []
     done = 0
     if engine == "process":

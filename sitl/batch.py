@@ -1010,33 +1010,61 @@ class SettleTracker:
         return out
 
 
-BACKENDS = ("auto", "numpy", "numba")
+BACKENDS = ("auto", "numpy", "numba", "c")
 """``BatchSim.run`` implementations: numpy (this module, the reference), numba
-(`sitl.batch_numba`, compiled), auto (numba when it is installed and covers the run, else numpy)."""
+(`sitl.batch_numba`, compiled), c (`sitl.batch_native`, the vehicles in SIMD lanes), auto (the
+fastest that is available here and covers the run: c, then numba, then numpy)."""
+
+COMPILED = {"c": "sitl.batch_native", "numba": "sitl.batch_numba"}
+"""The compiled backends' modules, fastest first; each has ``advance(sim, n_ticks, …)``."""
+
+
+def compiled_backend(name: str):
+    """The module of compiled backend ``name`` (`COMPILED`)."""
+    import importlib
+
+    return importlib.import_module(COMPILED[name])
+
+
+def backend_unavailable(name: str) -> str | None:
+    """None if compiled backend ``name`` can run here, else why not (with what to install)."""
+    if name == "numba":
+        try:
+            compiled_backend("numba")
+        except ImportError:
+            return ("numba is not installed (pip install 'cfctl[fast]' or pip install numba); "
+                    "--backend numpy needs nothing extra")
+        return None
+    try:
+        mod = compiled_backend(name)
+    except ImportError as e:
+        return f"cannot import {COMPILED[name]}: {e}"
+    reason = mod.available()
+    return None if reason is None else f"{reason}; --backend numpy needs nothing extra"
 
 
 def numba_available() -> bool:
-    """True if the compiled backend can be imported (numba installed)."""
-    try:
-        import sitl.batch_numba  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    """True if the numba backend can be imported (numba installed)."""
+    return backend_unavailable("numba") is None
 
 
 def resolve_backend(backend: str) -> str:
-    """``auto`` → ``numba`` if importable, else ``numpy``; ``numba`` without numba → InputError."""
+    """``auto`` → the first available of `COMPILED`, else ``numpy``; an unavailable explicit
+    choice → InputError."""
     from cfctl.errors import InputError
 
     if backend not in BACKENDS:
         raise InputError("--backend", backend, f"must be one of {', '.join(BACKENDS)}")
     if backend == "numpy":
         return "numpy"
-    if numba_available():
-        return "numba"
-    if backend == "numba":
-        raise InputError("--backend", "numba", "numba is not installed (pip install 'cfctl[fast]' or "
-                         "pip install numba); --backend numpy needs nothing extra")
+    if backend != "auto":
+        reason = backend_unavailable(backend)
+        if reason is not None:
+            raise InputError("--backend", backend, reason)
+        return backend
+    for name in COMPILED:
+        if backend_unavailable(name) is None:
+            return name
     return "numpy"
 
 
@@ -1048,11 +1076,12 @@ class BatchSim:
     ``obs_tol`` the band of ‖D̂1 − D1‖ [m/s²] (only with a disturbance model).
 
     ``backend`` (`BACKENDS`) selects how `run` advances the batch: ``numpy`` (the vectorised
-    code of this module), ``numba`` (the compiled kernel `sitl.batch_numba.advance` on the same
-    buffers; `IdealBatch` and `Cf2Batch` with a constant reference) or ``auto`` (numba when it is
-    installed and covers this run, else numpy). `step` is always the numpy tick. The backend in
-    use is ``self.backend``. The compiled kernel does not update the per-tick flags
-    ``cascade.sat_*`` and ``Cf2Batch.saturated``.
+    code of this module), ``c`` (`sitl.batch_native.advance`, built on first use with the host C
+    compiler) or ``numba`` (`sitl.batch_numba.advance`), both compiled kernels on the same
+    buffers for `IdealBatch` and `Cf2Batch` with a constant reference, or ``auto`` (the first
+    compiled backend available here that covers this run, else numpy). `step` is always the
+    numpy tick. The backend in use is ``self.backend``. The compiled kernels do not update the
+    per-tick flags ``cascade.sat_*`` and ``Cf2Batch.saturated``.
     """
 
     def __init__(self, plant: _RigidBodyBatch, gains: FtsmcGains, ref: BatchReference,
@@ -1077,15 +1106,15 @@ class BatchSim:
         self.cascade.applied_from_attitude = not self._translational
         self.steps = 0
         self.backend = resolve_backend(backend)
-        if self.backend == "numba":
-            from sitl.batch_numba import supports
+        if self.backend in COMPILED:
+            from sitl.batch_kernel_io import supports
 
             reason = supports(self)
             if reason is not None:
-                if backend == "numba":
+                if backend != "auto":
                     from cfctl.errors import InputError
 
-                    raise InputError("--backend", "numba", reason + "; use --backend numpy")
+                    raise InputError("--backend", backend, reason + "; use --backend numpy")
                 self.backend = "numpy"
 
     def _track(self, t: float) -> None:
@@ -1127,9 +1156,8 @@ class BatchSim:
             check_every: int = 100) -> None:
         """Run for ``duration_s``; ``progress(done, total)`` is called every ``check_every`` ticks."""
         n_steps = int(round(duration_s / self.dt))
-        if self.backend == "numba":
-            from sitl.batch_numba import advance
-
+        if self.backend in COMPILED:
+            advance = compiled_backend(self.backend).advance
             # blocks of ≈ 1000 ticks (a multiple of check_every): progress and Ctrl-C in between
             block = max(1, check_every) * max(1, 1000 // max(1, check_every))
             k = 0

@@ -18,17 +18,18 @@ half-angle tangent of ``_RigidBodyBatch._sincos``, ≈ 1 ulp apart), and those o
 angles from the angle-addition formula with short Taylor polynomials of the stage increment
 (`_shift`, ≈ 1 ulp from libm; libm itself for increments ≥ 1/16 rad). The backends agree with
 each other and with the scalar reference `cfctl.control.cascade.Cascade` to rtol 1e-9 over
-seconds of flight, guards active or not (``tests/unit/test_batch_numba.py``); a vehicle whose
+seconds of flight, guards active or not (``tests/unit/test_batch_compiled.py``); a vehicle whose
 errors chatter at the level of a settling band can still cross it at another tick (the sgn terms
-amplify last-bit differences; see ``docs/sweep.md``). The vehicle
-state is packed into one (54, N) array per call (`_Z_ROWS`), so the kernel takes few arguments.
+amplify last-bit differences; see ``docs/sweep.md``). The vehicle state is packed into one
+(54, N) array per call (`sitl.batch_kernel_io`), so the kernel takes few arguments.
 
 Throughput (``bench/bench_batch.py``, ``bench/README.md``): ≈ 340 ns per vehicle-step on one core
 of the 2-core Xeon the figures were measured on, about 1.3–1.4× the numpy backend. The kernel is
 throughput bound on scalar instructions (measured: ≈ 80 ns in the 12 exp + 6 log of the two
 reaching laws, ≈ 30 ns in the other libm calls, the rest plain arithmetic and sqrt/division),
-whereas numpy runs the same arithmetic 8 lanes wide (AVX-512); more needs the vehicles in SIMD
-lanes (branch-free loop bodies and vectorised exp/log/sin/cos), not more scalar tuning.
+whereas numpy runs the same arithmetic 8 lanes wide (AVX-512); the C backend `sitl.batch_native`
+puts the vehicles in SIMD lanes instead (branch-free loop bodies, vectorised exp/log/tan) and is
+several times faster. This kernel remains for machines without a C compiler.
 
 Not covered (the numpy backend runs these): `sitl.batch.TranslationalBatch` (system (11)) and
 time-varying references (``BatchReference.fn``).
@@ -45,31 +46,54 @@ import time
 import numpy as np
 from numba import njit, prange
 
+from sitl.batch_kernel_io import (
+    G_AMAX,
+    G_AOBS,
+    G_APPLIED_ATT,
+    G_ASMC,
+    G_ATT_DT,
+    G_CMIN,
+    G_FILT,
+    G_G,
+    G_IXX,
+    G_IYY,
+    G_IZZ,
+    G_M,
+    G_MIN_U3,
+    G_MX,
+    G_MY,
+    G_MZ,
+    G_POBS,
+    G_POS_DT,
+    G_PSMC,
+    G_TAN_TILT,
+    G_TILT_ON,
+    P_A1,
+    P_A2,
+    P_A3,
+    P_ALPHA,
+    P_CF2,
+    P_DIST,
+    P_FMAX,
+    P_G,
+    P_II1,
+    P_II2,
+    P_II3,
+    P_INV_M,
+    P_LEVER,
+    P_TRACK,
+    P_YAW_K,
+    pack,
+    supports,
+    unpack,
+)
+
 __all__ = ["advance", "compile_seconds", "supports", "warm_up"]
 
 _HALF_PI = 0.5 * math.pi
 _PI = math.pi
 _TWO_PI = 2.0 * math.pi
 _INV_TWO_PI = 1.0 / _TWO_PI
-
-# --- layout of the float64 parameter vector ----------------------------------------------------
-# controller
-G_M, G_G, G_IXX, G_IYY, G_IZZ = 0, 1, 2, 3, 4
-G_PSMC = 5          # 8 values: alpha_s, beta_s, alpha_r, beta_r, m/n, p/q, boundary_layer, K
-G_ASMC = 13         # 8 values
-G_POBS = 21         # 7 values: enabled, k1, k2, k3, mu, lam, y0_error
-G_AOBS = 28         # 7 values
-G_TILT_ON, G_TAN_TILT, G_MIN_U3, G_AMAX = 35, 36, 37, 38
-G_MX, G_MY, G_MZ, G_CMIN = 39, 40, 41, 42
-G_FILT = 43         # 6 values: a11, a12, b1, a21, a22, b2
-G_POS_DIV, G_ATT_DIV, G_POS_DT, G_ATT_DT, G_APPLIED_ATT = 49, 50, 51, 52, 53
-# plant
-P_INV_M, P_G, P_A1, P_A2, P_A3, P_II1, P_II2, P_II3 = 54, 55, 56, 57, 58, 59, 60, 61
-P_CF2, P_LEVER, P_YAW_K, P_FMAX, P_ALPHA = 62, 63, 64, 65, 66
-# disturbance on/off, the bookkeeping switches
-P_DIST, P_TRACK = 67, 68
-N_PARAMS = 69
-
 
 @njit(cache=True, error_model="numpy")
 def _sign(x):
@@ -256,7 +280,8 @@ def _times(t0, h, n_ticks, dw, tick0, pos_div, att_div, run_k0, run_n, check_eve
 
 def _kernel_py(Z, Q, P, ts, sw, cw, flags, tick0, h,
                ptol2, pent, ppeak, atol2, aent, apeak):
-    """All vehicles over len(ts) ticks: packed state ``Z`` (`_Z_ROWS`) and constants ``Q``.
+    """All vehicles over len(ts) ticks: packed state ``Z`` (`sitl.batch_kernel_io.Z_ROWS`) and
+    constants ``Q``.
 
     One vehicle at a time over all ticks, its state in registers (measured faster than the
     vehicles as the inner loop: the code is throughput bound, not latency bound).
@@ -697,76 +722,6 @@ compile_seconds: dict[str, float] = {}
 """Wall time of the first call of each kernel variant (JIT compile or cache load) [s]."""
 
 
-def supports(sim) -> str | None:
-    """None if `advance` can run ``sim`` (a `sitl.batch.BatchSim`), else the reason it cannot."""
-    from sitl.batch import Cf2Batch, IdealBatch
-
-    p = sim.plant
-    if getattr(p, "translational", False) or not isinstance(p, (IdealBatch, Cf2Batch)):
-        return f"the compiled kernel runs IdealBatch and Cf2Batch, not {type(p).__name__}"
-    if sim.ref.fn is not None:
-        return "the compiled kernel runs constant references (BatchReference.fn is set)"
-    return None
-
-
-def _params(sim) -> np.ndarray:
-    from sitl.batch import Cf2Batch
-
-    c = sim.cascade
-    g = c.gains
-    lim = g.limits
-    P = np.zeros(N_PARAMS)
-    P[G_M], P[G_G] = g.mass_kg, g.g
-    P[G_IXX], P[G_IYY], P[G_IZZ] = g.inertia
-    for o, s in ((G_PSMC, g.pos_smc), (G_ASMC, g.att_smc)):
-        P[o:o + 8] = (s.alpha_s, s.beta_s, s.alpha_r, s.beta_r, s.m / s.n, s.p / s.q,
-                      s.boundary_layer, s.switching_gain)
-    for o, ob in ((G_POBS, g.pos_obs), (G_AOBS, g.att_obs)):
-        P[o:o + 7] = (float(ob.enabled), ob.k1, ob.k2, ob.k3, ob.mu, ob.lam, float(ob.y0_error))
-    P[G_TILT_ON] = float(lim.max_tilt_rad < 1.5707)
-    P[G_TAN_TILT] = math.tan(lim.max_tilt_rad) if lim.max_tilt_rad < 1.5707 else math.inf
-    P[G_MIN_U3] = lim.min_u3_mps2
-    P[G_AMAX] = lim.max_thrust_n / g.mass_kg
-    P[G_MX], P[G_MY], P[G_MZ] = lim.max_torque_nm
-    P[G_CMIN] = math.cos(lim.max_tilt_meas_rad)
-    P[G_FILT:G_FILT + 6] = c._fm
-    P[G_POS_DIV], P[G_ATT_DIV] = c.pos_div, c.att_div
-    P[G_POS_DT], P[G_ATT_DT] = c.pos_dt, c.att_dt
-    P[G_APPLIED_ATT] = float(c.applied_from_attitude)
-    pl = sim.plant
-    P[P_INV_M] = 1.0 / pl.m
-    P[P_G] = pl.g
-    P[P_A1], P[P_A2], P[P_A3] = pl._a
-    P[P_II1], P[P_II2], P[P_II3] = pl._ii
-    if isinstance(pl, Cf2Batch):
-        pp = pl.params
-        P[P_CF2] = 1.0
-        P[P_LEVER], P[P_YAW_K], P[P_FMAX] = pp.lever_m, pp.yaw_torque_ratio_m, pp.motor_max_n
-        P[P_ALPHA] = 1.0 - math.exp(-sim.dt / pp.motor_tau_s) if pp.motor_tau_s > 0 else 1.0
-    P[P_DIST] = float(pl.dist is not None)
-    P[P_TRACK] = float(sim.track)
-    return P
-
-
-_Z_ROWS = (
-    ("X", 12), ("pos.Y", 3), ("pos.DH", 3), ("pos.E", 3), ("pos.EV", 3), ("att.Y", 3),
-    ("att.DH", 3), ("att.E", 3), ("att.EV", 3), ("filt", 4), ("u", 3), ("thrust", 1),
-    ("roll_d", 1), ("pitch_d", 1), ("torque", 3), ("forces", 4), ("failed", 1),
-)
-"""Rows of the packed state of one kernel call (54 rows × N)."""
-
-
-def _state_views(sim) -> list[np.ndarray]:
-    """The `BatchSim` buffers behind `_Z_ROWS`, each as a (rows, N) view."""
-    p, c = sim.plant, sim.cascade
-    n = sim.n
-    forces = getattr(p, "forces", None)
-    out = [p.X, c.pos.Y, c.pos.DH, c.pos.E, c.pos.EV, c.att.Y, c.att.DH, c.att.E, c.att.EV, c.filt,
-           c.u, c.thrust.reshape(1, n), c.roll_d.reshape(1, n), c.pitch_d.reshape(1, n), c.torque,
-           forces if forces is not None else np.zeros((4, n)), None]
-    return out
-
-
 def advance(sim, n_ticks: int, run_k0: int = 0, run_n: int | None = None, check_every: int = 100,
             threads: int = 1) -> None:
     """Advance ``sim`` (a `sitl.batch.BatchSim`) by ``n_ticks`` ticks in the compiled kernel.
@@ -782,34 +737,11 @@ def advance(sim, n_ticks: int, run_k0: int = 0, run_n: int | None = None, check_
     if n_ticks <= 0:
         return
     run_n = n_ticks if run_n is None else run_n
-    p = sim.plant
     c = sim.cascade
-    n = sim.n
-    ref = sim.ref
-    # pack the state (one (54, N) array) and the per-vehicle constants (24, N)
-    views = _state_views(sim)
-    Z = np.empty((54, n))
-    r = 0
-    for v, (_, k) in zip(views, _Z_ROWS, strict=True):
-        if v is not None:
-            Z[r:r + k] = v
-        r += k
-    Z[53] = sim.failed
-    Q = np.zeros((24, n))
-    Q[0:3] = np.asarray(ref.p, dtype=float).reshape(3, -1)
-    Q[3:6] = np.asarray(ref.v, dtype=float).reshape(3, -1)
-    Q[6:9] = np.asarray(ref.a, dtype=float).reshape(3, -1)
-    Q[9] = np.asarray(ref.yaw, dtype=float).reshape(-1)
-    Q[10] = np.asarray(ref.yaw_rate, dtype=float).reshape(-1)
-    Q[11] = np.asarray(ref.yaw_acc, dtype=float).reshape(-1)
-    dw = 0.0
-    if p.dist is not None:
-        Q[12:18] = p._dc
-        Q[18:24] = p._ds
-        dw = float(p._dw)
-    ts, sw, cw, flags, t_end = _times(float(p.t), float(sim.dt), int(n_ticks), dw, int(c.tick),
-                                      int(c.pos_div), int(c.att_div), int(run_k0), int(run_n),
-                                      max(1, int(check_every)))
+    k = pack(sim)
+    ts, sw, cw, flags, t_end = _times(float(sim.plant.t), float(sim.dt), int(n_ticks), k.dw,
+                                      int(c.tick), int(c.pos_div), int(c.att_div), int(run_k0),
+                                      int(run_n), max(1, int(check_every)))
     ps, at = sim.pos_settle, sim.att_settle
     if threads > 1:
         if _kernel_parallel is None:
@@ -818,26 +750,12 @@ def advance(sim, n_ticks: int, run_k0: int = 0, run_n: int | None = None, check_
     else:
         kern, key = _kernel, "serial"
     t0 = time.perf_counter()
-    kern(Z, Q, _params(sim), ts, sw, cw, flags, int(c.tick), float(sim.dt),
+    kern(k.Z, k.Q, k.P, ts, sw, cw, flags, int(c.tick), float(sim.dt),
          np.asarray(ps._tol2, dtype=float), ps.entered, ps.peak,
          np.asarray(at._tol2, dtype=float), at.entered, at.peak)
     if key not in compile_seconds:
         compile_seconds[key] = time.perf_counter() - t0
-    r = 0
-    for v, (_, k) in zip(views, _Z_ROWS, strict=True):
-        if v is not None:
-            v[...] = Z[r:r + k]
-        r += k
-    sim.failed[...] = Z[53] != 0.0
-    p.t = float(t_end)
-    p.trig_valid = False
-    p._cached_end_t = math.nan
-    c.tick += int(n_ticks)
-    sim.steps += int(n_ticks)
-    if sim.track:
-        for tr in (ps, at):
-            tr.t_last = float(ts[-1])
-            tr.dt = sim.dt
+    unpack(sim, k.Z, n_ticks, t_end, ts[-1])
 
 
 def warm_up(cf2: bool = False) -> float:

@@ -14,7 +14,8 @@ from rich.table import Table
 
 from cfctl.control.gains import FtsmcGains
 from cfctl.errors import InputError
-from cfctl.sweep import BACKENDS, ENGINES, MODELS, Case, SweepConfig, SweepRanges, gains_for, run_sweep
+from cfctl.sweep import ENGINES, MODELS, Case, SweepConfig, SweepRanges, gains_for, run_sweep
+from sitl.batch import BACKENDS
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -40,10 +41,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help="process (default, concurrent.futures); dask or ray if installed")
     p.add_argument("--chunk", type=int, default=2000, help="most vehicles per chunk (default 2000)")
     p.add_argument("--backend", choices=BACKENDS, default="auto",
-                   help="simulator of each chunk: numba (compiled kernel, pip install 'cfctl[fast]'), "
-                        "numpy, or auto (default: numba if installed, else numpy; translational "
-                        "always numpy); the same computation up to last-bit differences "
-                        "(docs/sweep.md)")
+                   help="simulator of each chunk: c (compiled with the host C compiler, vehicles in "
+                        "SIMD lanes), numba (pip install 'cfctl[fast]'), numpy, or auto (default: "
+                        "c, else numba, else numpy; translational always numpy); the same "
+                        "computation up to last-bit differences (docs/sweep.md)")
     p.add_argument("--case", default=None, metavar="JSON",
                    help='run one given initial condition, e.g. \'{"p0":[1,0,0],"v0":[9,0,0]}\'')
     p.add_argument("--index", type=int, default=None,

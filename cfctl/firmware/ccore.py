@@ -131,11 +131,12 @@ STUBS = Path(__file__).parent / "templates" / "stubs"
 
 
 def compile_shared(sources: list[Path], include_dirs: list[Path], out_dir: Path | None = None,
-                   name: str = "ftsmc", extra_flags: tuple[str, ...] = ()) -> Path:
-    """Compile C ``sources`` into a shared library with `HOST_CFLAGS`; return its path.
+                   name: str = "ftsmc", extra_flags: tuple[str, ...] = (),
+                   cflags: tuple[str, ...] = HOST_CFLAGS, libs: tuple[str, ...] = ("-lm",)) -> Path:
+    """Compile C ``sources`` into a shared library with ``cflags`` (`HOST_CFLAGS`); return its path.
 
-    The file name carries a hash of the sources, the headers of ``include_dirs`` and the flags,
-    so a rebuild happens only when they change. Raises `CfctlError` when no compiler is found or
+    The file name carries a hash of the sources, the headers of ``include_dirs``, the flags and
+    ``libs``, so a rebuild happens only when they change. Raises `CfctlError` when no compiler is found or
     the compile fails (the compiler's diagnostics in the message).
     """
     cc = host_compiler()
@@ -147,7 +148,7 @@ def compile_shared(sources: list[Path], include_dirs: list[Path], out_dir: Path 
     for d in include_dirs:
         for hdr in sorted(d.glob("*.h")):
             h.update(hdr.name.encode() + b"\0" + hdr.read_bytes())
-    h.update(" ".join(HOST_CFLAGS + extra_flags).encode())
+    h.update(" ".join(cflags + extra_flags + libs).encode())
     out_dir = Path(out_dir) if out_dir is not None else Path(tempfile.gettempdir()) / "cfctl-ccore"
     out_dir.mkdir(parents=True, exist_ok=True)
     lib = out_dir / f"lib{name}_{h.hexdigest()[:16]}.so"
@@ -155,7 +156,7 @@ def compile_shared(sources: list[Path], include_dirs: list[Path], out_dir: Path 
         return lib
     tmp = out_dir / f".{lib.name}.{os.getpid()}.tmp"
     incs = [a for d in include_dirs for a in ("-I", str(d))]
-    cmd = [cc, *HOST_CFLAGS, *extra_flags, *incs, "-o", str(tmp), *map(str, sources), "-lm"]
+    cmd = [cc, *cflags, *extra_flags, *incs, "-o", str(tmp), *map(str, sources), *libs]
     res = subprocess.run(cmd, capture_output=True, text=True)
     if res.returncode != 0:
         raise CfctlError(f"C build failed: {' '.join(cmd)}\n{res.stderr}")

@@ -1,4 +1,5 @@
-"""The compiled backend (`sitl.batch_numba`) against the numpy batch and the scalar reference."""
+"""The compiled backends (`sitl.batch_native` in C, `sitl.batch_numba`) against the numpy batch
+and the scalar reference, each test once per backend."""
 
 from __future__ import annotations
 
@@ -11,15 +12,17 @@ import pytest
 
 from cfctl.control.gains import IDEAL_LIMITS, FtsmcGains
 from cfctl.errors import InputError
-from sitl.batch import BatchReference, BatchSim, Cf2Batch, IdealBatch, SineDisturbance, TranslationalBatch
-
-try:
-    import numba  # noqa: F401
-except ImportError:  # pragma: no cover - depends on the environment
-    pytest.skip("numba is not installed (pip install 'cfctl[fast]'): compiled backend not tested",
-                allow_module_level=True)
-
-from tests.batch_reference import random_initial, scalar_run  # noqa: E402
+from sitl.batch import (
+    COMPILED,
+    BatchReference,
+    BatchSim,
+    Cf2Batch,
+    IdealBatch,
+    SineDisturbance,
+    TranslationalBatch,
+    backend_unavailable,
+)
+from tests.batch_reference import random_initial, scalar_run
 
 N = 6
 RTOL, ATOL = 1e-9, 1e-11
@@ -33,10 +36,19 @@ _initial = random_initial
 _scalar_run = scalar_run
 
 
-def _pair(make_plant, gains, p_d, X0, duration, **kw):
-    """The same closed loop with both backends: (numpy sim, numba sim)."""
+@pytest.fixture(params=list(COMPILED))
+def backend(request):
+    """Each compiled backend; skipped where it cannot run (numba not installed, no C compiler)."""
+    reason = backend_unavailable(request.param)
+    if reason is not None:  # pragma: no cover - depends on the environment
+        pytest.skip(f"--backend {request.param}: {reason}")
+    return request.param
+
+
+def _pair(make_plant, gains, p_d, X0, duration, compiled, **kw):
+    """The same closed loop with numpy and the ``compiled`` backend: (numpy sim, compiled sim)."""
     out = []
-    for backend in ("numpy", "numba"):
+    for backend in ("numpy", compiled):
         plant = make_plant()
         plant.X[...] = X0
         sim = BatchSim(plant, gains, BatchReference.hold(p_d), backend=backend, **kw)
@@ -64,13 +76,13 @@ def _same(a: BatchSim, b: BatchSim) -> None:
 
 
 @pytest.mark.parametrize("disturbed", [False, True])
-def test_numba_matches_numpy_and_scalar_reference(disturbed):
+def test_compiled_matches_numpy_and_scalar_reference(disturbed, backend):
     gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
     X0 = _initial(N)
     rng = np.random.default_rng(7)
     dist = SineDisturbance(phases=rng.uniform(0, 2 * math.pi, (6, N))) if disturbed else None
     p_d = np.array([[0.2], [-0.1], [1.0]])
-    a, b = _pair(lambda: IdealBatch(N, disturbance=dist), gains, p_d, X0, 2.0)
+    a, b = _pair(lambda: IdealBatch(N, disturbance=dist), gains, p_d, X0, 2.0, backend)
     assert not b.failed.any()
     _same(a, b)
     for i in range(N):
@@ -82,7 +94,7 @@ def test_numba_matches_numpy_and_scalar_reference(disturbed):
 
 
 @pytest.mark.parametrize("case", ["tilt_thrust", "torque"])
-def test_guards_active_match_scalar_reference(case):
+def test_guards_active_match_scalar_reference(case, backend):
     """Flight limits: large position errors (tilt and thrust limits) or fast initial body rates
     (torque limits, τ recomputed for the observer), as `test_batch_equivalence`."""
     gains = FtsmcGains()
@@ -104,7 +116,7 @@ def test_guards_active_match_scalar_reference(case):
             sat |= np.stack([c.sat_tilt, c.sat_thrust, c.sat_torque])
     active = sat.any(axis=1)
     assert (active[0] and active[1]) if case == "tilt_thrust" else active[2]
-    a, b = _pair(lambda: IdealBatch(N), gains, p_d, X0, steps / 1000.0)
+    a, b = _pair(lambda: IdealBatch(N), gains, p_d, X0, steps / 1000.0, backend)
     _same(a, b)
     assert (~b.failed).sum() >= N - 1
     for i in np.flatnonzero(~b.failed):       # a failed vehicle is frozen by the batch only
@@ -112,22 +124,23 @@ def test_guards_active_match_scalar_reference(case):
         np.testing.assert_allclose(b.plant.X[:, i], x_ref, rtol=RTOL, atol=ATOL)
 
 
-def test_loop_dividers_and_cf2_model_match_numpy():
+def test_loop_dividers_and_cf2_model_match_numpy(backend):
     """Position loop at 100 Hz, attitude at 500 Hz; and the CF2.0 plant (mixer, saturation, lag)."""
     gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
     X0 = _initial(N, seed=5)
     dist = SineDisturbance(phases=np.random.default_rng(1).uniform(0, 6.0, (6, N)))
     p_d = np.array([0.0, 0.0, 0.5])
-    a, b = _pair(lambda: IdealBatch(N, disturbance=dist), gains, p_d, X0, 1.0,
+    a, b = _pair(lambda: IdealBatch(N, disturbance=dist), gains, p_d, X0, 1.0, backend,
                  pos_rate_hz=100.0, att_rate_hz=500.0)
     _same(a, b)
     X0 = _initial(N, seed=9) * 0.3
-    a, b = _pair(lambda: Cf2Batch(N, disturbance=dist), FtsmcGains(mass_kg=0.029), p_d, X0, 1.5)
+    a, b = _pair(lambda: Cf2Batch(N, disturbance=dist), FtsmcGains(mass_kg=0.029), p_d, X0, 1.5,
+                 backend)
     _same(a, b)
     np.testing.assert_allclose(b.plant.forces, a.plant.forces, rtol=RTOL, atol=ATOL)
 
 
-def test_failed_vehicles_frozen_like_numpy_and_runs_split_in_blocks():
+def test_failed_vehicles_frozen_like_numpy_and_runs_split_in_blocks(backend):
     """A vehicle leaving |θ| < π/2 is flagged and frozen at the same check (and a fast spin takes
     the large-step branch of the stage trigonometry); run() in pieces and a progress callback
     give the same result as one run."""
@@ -135,12 +148,12 @@ def test_failed_vehicles_frozen_like_numpy_and_runs_split_in_blocks():
     X0 = _initial(N, seed=2)
     X0[10, 1] = 2000.0                    # pitch rate [rad/s]: past π/2 before the first check
     X0[3:6, 4] = (400.0, -300.0, 200.0)
-    a, b = _pair(lambda: IdealBatch(N), gains, [0.0, 0.0, 0.0], X0, 0.35)
+    a, b = _pair(lambda: IdealBatch(N), gains, [0.0, 0.0, 0.0], X0, 0.35, backend)
     assert b.failed[1]
     _same(a, b)
     plant = IdealBatch(N)
     plant.X[...] = X0
-    c = BatchSim(plant, gains, BatchReference.hold([0.0, 0.0, 0.0]), backend="numba")
+    c = BatchSim(plant, gains, BatchReference.hold([0.0, 0.0, 0.0]), backend=backend)
     seen = []
     c.run(0.2, progress=lambda done, total: seen.append((done, total)), check_every=50)
     c.run(0.15, check_every=50)
@@ -149,25 +162,35 @@ def test_failed_vehicles_frozen_like_numpy_and_runs_split_in_blocks():
     np.testing.assert_allclose(c.plant.X, b.plant.X, rtol=RTOL, atol=ATOL)
 
 
-def test_backend_choice_and_errors(monkeypatch):
+def test_backend_choice_and_errors(monkeypatch, backend):
     gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
     ref = BatchReference.hold([0.0, 0.0, 0.0])
-    assert BatchSim(IdealBatch(2), gains, ref, backend="auto").backend == "numba"
+    fastest = next(b for b in COMPILED if backend_unavailable(b) is None)
+    assert BatchSim(IdealBatch(2), gains, ref, backend="auto").backend == fastest
     assert BatchSim(IdealBatch(2), gains, ref).backend == "numpy"
     # not covered by the kernel: auto falls back, an explicit request is an input error
     assert BatchSim(TranslationalBatch(2), gains, ref, backend="auto").backend == "numpy"
     with pytest.raises(InputError, match="numpy"):
-        BatchSim(TranslationalBatch(2), gains, ref, backend="numba")
+        BatchSim(TranslationalBatch(2), gains, ref, backend=backend)
     with pytest.raises(InputError):
         BatchSim(IdealBatch(2), gains, ref, backend="fortran")
-    # numba not importable
-    monkeypatch.setitem(sys.modules, "sitl.batch_numba", None)
-    assert BatchSim(IdealBatch(2), gains, ref, backend="auto").backend == "numpy"
-    with pytest.raises(InputError, match="not installed"):
-        BatchSim(IdealBatch(2), gains, ref, backend="numba")
+    # the backend unavailable: auto takes the next, an explicit request is an input error
+    if backend == "numba":
+        monkeypatch.setitem(sys.modules, "sitl.batch_numba", None)
+        match = "not installed"
+    else:
+        monkeypatch.setenv("CC", "/nonexistent/cc")
+        monkeypatch.setenv("PATH", "/nonexistent")
+        import sitl.batch_native
+
+        sitl.batch_native.library.cache_clear()
+        match = "no C compiler"
+    assert BatchSim(IdealBatch(2), gains, ref, backend="auto").backend in {"numpy", *COMPILED} - {backend}
+    with pytest.raises(InputError, match=match):
+        BatchSim(IdealBatch(2), gains, ref, backend=backend)
     from cfctl.cli import main
 
-    assert main(["sweep", "--n", "2", "--duration", "0.05", "--backend", "numba", "--workers", "1"]) == 2
+    assert main(["sweep", "--n", "2", "--duration", "0.05", "--backend", backend, "--workers", "1"]) == 2
 
 
 def _same_summary(a, b, path="summary"):
@@ -183,36 +206,75 @@ def _same_summary(a, b, path="summary"):
         assert a == b, path
 
 
-def test_sweep_summaries_identical_with_both_backends():
+def test_sweep_summaries_identical_with_both_backends(backend):
     from cfctl.sweep import SweepConfig, gains_for, run_sweep
 
     base = SweepConfig(n=12, model="ideal", gains=gains_for("ideal", FtsmcGains()), seed=3,
                        duration_s=1.5)
-    res = {b: run_sweep(replace(base, backend=b), workers=1, chunk=5) for b in ("numpy", "numba")}
-    assert res["numba"].backend == "numba" and res["numpy"].backend == "numpy"
+    res = {b: run_sweep(replace(base, backend=b), workers=1, chunk=5) for b in ("numpy", backend)}
+    assert res[backend].backend == backend and res["numpy"].backend == "numpy"
     strip = ("wall_s", "cpu_s", "vehicle_steps_per_s_per_core", "backend")
     s = {b: {k: v for k, v in r.summary().items() if k not in strip} for b, r in res.items()}
-    _same_summary(s["numba"], s["numpy"])
+    _same_summary(s[backend], s["numpy"])
     for name in ("pos_settle", "att_settle", "failed"):
-        np.testing.assert_array_equal(getattr(res["numba"], name), getattr(res["numpy"], name))
+        np.testing.assert_array_equal(getattr(res[backend], name), getattr(res["numpy"], name))
     for name in ("pos_final", "att_final"):
-        np.testing.assert_allclose(getattr(res["numba"], name), getattr(res["numpy"], name), rtol=RTOL)
+        np.testing.assert_allclose(getattr(res[backend], name), getattr(res["numpy"], name), rtol=RTOL)
     with pytest.raises(InputError):
-        run_sweep(replace(base, model="translational", backend="numba"), workers=1)
+        run_sweep(replace(base, model="translational", backend=backend), workers=1)
 
 
-def test_numpy_ticks_then_compiled_run_continue_the_same_loop():
-    """`step` (numpy) for a few ticks, then `run` (numba) on the same buffers = numpy throughout."""
+def test_numpy_ticks_then_compiled_run_continue_the_same_loop(backend):
+    """`step` (numpy) for a few ticks, then `run` (compiled) on the same buffers = numpy throughout."""
     gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
     X0 = _initial(N, seed=8)
     dist = SineDisturbance(phases=np.random.default_rng(3).uniform(0, 6.0, (6, N)))
     sims = []
-    for backend in ("numpy", "numba"):
+    for b in ("numpy", backend):
         plant = IdealBatch(N, disturbance=dist)
         plant.X[...] = X0
-        sim = BatchSim(plant, gains, BatchReference.hold([0.1, 0.0, 0.8]), backend=backend)
+        sim = BatchSim(plant, gains, BatchReference.hold([0.1, 0.0, 0.8]), backend=b)
         for _ in range(37):
             sim.step()
         sim.run(0.5)
         sims.append(sim)
     _same(*sims)
+
+
+def test_c_kernel_threads_and_blocks_give_identical_results():
+    """Vehicle ranges on several threads, blocks of lanes with a partial last block: bit-identical
+    to one thread (each vehicle's arithmetic does not depend on its neighbours)."""
+    if backend_unavailable("c") is not None:  # pragma: no cover - depends on the environment
+        pytest.skip(backend_unavailable("c"))
+    from sitl.batch_native import advance
+
+    gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
+    n = 77
+    X0 = _initial(n, seed=21)
+    dist = SineDisturbance(phases=np.random.default_rng(5).uniform(0, 6.0, (6, n)))
+    sims = []
+    for threads in (1, 3):
+        plant = IdealBatch(n, disturbance=dist)
+        plant.X[...] = X0
+        sim = BatchSim(plant, gains, BatchReference.hold([0.3, -0.2, 1.0]), backend="c")
+        advance(sim, 400, threads=threads)
+        sims.append(sim)
+    a, b = sims
+    np.testing.assert_array_equal(b.plant.X, a.plant.X)
+    np.testing.assert_array_equal(b.cascade.att.DH, a.cascade.att.DH)
+    np.testing.assert_array_equal(b.pos_settle.entered, a.pos_settle.entered)
+
+
+def test_c_kernel_uses_vector_math_where_libmvec_exists():
+    """The build falls back to scalar libm only where libmvec is missing, never silently
+    because of a compile error in the vector build."""
+    import ctypes.util
+
+    if backend_unavailable("c") is not None:  # pragma: no cover - depends on the environment
+        pytest.skip(backend_unavailable("c"))
+    if ctypes.util.find_library("mvec") is None:  # pragma: no cover - depends on the environment
+        pytest.skip("no libmvec on this machine")
+    from sitl.batch_native import library
+
+    lib = library()
+    assert lib.vector_math, lib.fallback_reason
