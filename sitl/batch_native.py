@@ -181,8 +181,9 @@ def _default_params() -> np.ndarray:
     return params(sim)
 
 
+@cache
 def available() -> str | None:
-    """None if the C kernel builds and loads here, else the reason."""
+    """None if the C kernel builds and loads here, else the reason (asked once per process)."""
     from cfctl.errors import CfctlError
 
     try:

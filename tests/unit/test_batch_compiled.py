@@ -162,7 +162,7 @@ def test_failed_vehicles_frozen_like_numpy_and_runs_split_in_blocks(backend):
     np.testing.assert_allclose(c.plant.X, b.plant.X, rtol=RTOL, atol=ATOL)
 
 
-def test_backend_choice_and_errors(monkeypatch, backend):
+def test_backend_choice_and_errors(monkeypatch, request, backend):
     gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
     ref = BatchReference.hold([0.0, 0.0, 0.0])
     fastest = next(b for b in COMPILED if backend_unavailable(b) is None)
@@ -183,7 +183,9 @@ def test_backend_choice_and_errors(monkeypatch, backend):
         monkeypatch.setenv("PATH", "/nonexistent")
         import sitl.batch_native
 
-        sitl.batch_native.library.cache_clear()
+        for cached in (sitl.batch_native.library, sitl.batch_native.available):
+            cached.cache_clear()        # what is learnt without a compiler must not outlive the test
+            request.addfinalizer(cached.cache_clear)
         match = "no C compiler"
     assert BatchSim(IdealBatch(2), gains, ref, backend="auto").backend in {"numpy", *COMPILED} - {backend}
     with pytest.raises(InputError, match=match):

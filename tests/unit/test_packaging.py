@@ -1,7 +1,8 @@
 """The packages pyproject lists are exactly the project's packages, and shipped files resolve."""
 
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 from cfctl.mission import resolve_mission_path
 from cfctl.params import default_params_path
