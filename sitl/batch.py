@@ -1107,9 +1107,7 @@ class BatchSim:
         self.steps = 0
         self.backend = resolve_backend(backend)
         if self.backend in COMPILED:
-            from sitl.batch_kernel_io import supports
-
-            reason = supports(self)
+            reason = compiled_backend(self.backend).supports(self)
             if reason is not None:
                 if backend != "auto":
                     from cfctl.errors import InputError

@@ -55,9 +55,9 @@ from sitl.batch_kernel_io import (
     layout_defines,
     pack,
     params,
-    supports,
     unpack,
 )
+from sitl.batch_kernel_io import supports as _kernel_supports
 
 __all__ = ["advance", "available", "compile_seconds", "library", "supports", "switches",
            "vectorised"]
@@ -181,6 +181,14 @@ def _default_params() -> np.ndarray:
     return params(sim)
 
 
+def supports(sim) -> str | None:
+    """None if `advance` can run ``sim`` (a `sitl.batch.BatchSim`), else the reason it cannot."""
+    reason = _kernel_supports(sim)
+    if reason is None and max(len(sim.pos_settle.tol), len(sim.att_settle.tol)) > MAX_TOL:
+        reason = f"the C kernel tracks at most {MAX_TOL} settling bands per loop"
+    return reason
+
+
 @cache
 def available() -> str | None:
     """None if the C kernel builds and loads here, else the reason (asked once per process)."""
@@ -230,8 +238,6 @@ def advance(sim, n_ticks: int, run_k0: int = 0, run_n: int | None = None, check_
     ps, at = sim.pos_settle, sim.att_settle
     ptol2 = np.ascontiguousarray(ps._tol2, dtype=float)
     atol2 = np.ascontiguousarray(at._tol2, dtype=float)
-    if max(ptol2.size, atol2.size) > MAX_TOL:
-        raise ValueError(f"the C kernel tracks at most {MAX_TOL} settling bands per loop")
     bufs = [ps.entered, ps.peak, at.entered, at.peak]
     for b in bufs:
         if not (b.flags.c_contiguous and b.dtype == np.float64):

@@ -280,3 +280,17 @@ def test_c_kernel_uses_vector_math_where_libmvec_exists():
 
     lib = library()
     assert lib.vector_math, lib.fallback_reason
+
+
+def test_c_kernel_band_limit_is_an_input_error_or_a_fallback():
+    if backend_unavailable("c") is not None:  # pragma: no cover - depends on the environment
+        pytest.skip(backend_unavailable("c"))
+    from sitl.batch_native import MAX_TOL
+
+    gains = replace(FtsmcGains(), limits=IDEAL_LIMITS)
+    ref = BatchReference.hold([0.0, 0.0, 0.0])
+    bands = tuple(0.1 / (k + 1) for k in range(MAX_TOL + 1))
+    with pytest.raises(InputError, match="settling bands"):
+        BatchSim(IdealBatch(2), gains, ref, pos_tol=bands, backend="c")
+    assert BatchSim(IdealBatch(2), gains, ref, pos_tol=bands, backend="auto").backend == "numpy"
+    assert BatchSim(IdealBatch(2), gains, ref, pos_tol=bands[:MAX_TOL], backend="c").backend == "c"
