@@ -92,15 +92,20 @@ def test_malformed_mission_is_one_line_exit_2(tmp_path, capsys):
 def test_ctrl_c_sends_stop_and_exits_130(tmp_path):
     log = tmp_path / "int.csv"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    # paced at half real time: the 31 s mission takes 62 s of wall time, so the interrupt lands
+    # mid-flight even if this process is held up for a while on a busy machine
     proc = subprocess.Popen(
         [sys.executable, "-m", "cfctl", "fly", "missions/paper_step.yaml", "--no-live",
-         "--uri", "sitl://?realtime=1", "--log", str(log)],
+         "--uri", "sitl://?realtime=0.5", "--log", str(log)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
-    deadline = time.monotonic() + 30
-    while time.monotonic() < deadline:
-        if log.exists() and log.read_text().count("\n") > 300:  # in the air, mid-mission
+    deadline = time.monotonic() + 45
+    rows = 0
+    while time.monotonic() < deadline and proc.poll() is None:
+        rows = log.read_text().count("\n") if log.exists() else 0
+        if rows > 300:  # in the air, mid-mission
             break
         time.sleep(0.1)
+    assert proc.poll() is None, f"the flight ended before the interrupt ({rows} rows seen)"
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=30)
     assert proc.returncode == 130, err
