@@ -31,6 +31,7 @@ from __future__ import annotations
 import ctypes as ct
 import hashlib
 import math
+import platform
 import time
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache
@@ -59,20 +60,26 @@ from sitl.batch_kernel_io import (
 )
 from sitl.batch_kernel_io import supports as _kernel_supports
 
-__all__ = ["advance", "available", "compile_seconds", "library", "supports", "switches",
-           "vectorised"]
+__all__ = ["advance", "available", "compile_seconds", "library", "supports", "switches"]
 
 SOURCE = Path(__file__).parent / "native" / "batch_kernel.c"
 MAX_TOL = 8
 """Most settling bands per loop the kernel tracks."""
 
-_BASE_FLAGS = ("-std=c11", "-O3", "-march=native", "-mprefer-vector-width=512", "-fopenmp-simd",
-               "-fno-math-errno",
-               "-fno-trapping-math", "-ffp-contract=off", "-Wall", "-Wextra", "-Werror",
-               "-shared", "-fPIC")
+_BASE_FLAGS = ("-std=c11", "-O3", "-march=native", "-fopenmp-simd", "-fno-math-errno",
+               "-fno-trapping-math", "-ffp-contract=off", "-Wall", "-Wextra", "-shared", "-fPIC")
 """No -ffast-math: the arithmetic stays IEEE and in source order; errno and trap semantics are
-dropped so that the vector loops may call libmvec and evaluate both sides of a select.
-``-mprefer-vector-width=512``: 8 lanes where the CPU has AVX-512 (measured 1.33× over 4)."""
+dropped so that the vector loops may call libmvec and evaluate both sides of a select. No
+-Werror: another compiler's unknown pragma must not cost the build (the vector build is checked
+by ``tests/unit/test_batch_compiled.py``)."""
+_X86_FLAGS = ("-mprefer-vector-width=512",)
+"""8 lanes where the CPU has AVX-512 (measured 1.33× over gcc's default of 4)."""
+
+
+def _flags() -> tuple[str, ...]:
+    x86 = platform.machine().lower() in ("x86_64", "amd64")
+    return _BASE_FLAGS + (_X86_FLAGS if x86 else ())
+
 
 compile_seconds: dict[str, float] = {}
 """Wall time of building (or finding in the cache) and loading the library [s]."""
@@ -160,7 +167,7 @@ def library(config: tuple[tuple[str, int], ...] | None = None) -> _Lib:
         extra = _defines(config) + (("-DCFCTL_MVEC",) if vector_math else ())
         libs = ("-lmvec", "-lm") if vector_math else ("-lm",)
         try:
-            path = compile_shared([SOURCE], [], None, name, extra, cflags=_BASE_FLAGS, libs=libs)
+            path = compile_shared([SOURCE], [], None, name, extra, cflags=_flags(), libs=libs)
             lib = _Lib(path, vector_math, "\n".join(errors))
         except (CfctlError, OSError) as e:
             errors.append(str(e))
@@ -199,11 +206,6 @@ def available() -> str | None:
     except CfctlError as e:
         return str(e).splitlines()[0].rstrip(":")
     return None
-
-
-def vectorised() -> bool:
-    """True if the loaded kernel calls libmvec's vector math."""
-    return library().vector_math
 
 
 def _ptr(a: np.ndarray, kind=_D):

@@ -294,3 +294,24 @@ def test_c_kernel_band_limit_is_an_input_error_or_a_fallback():
         BatchSim(IdealBatch(2), gains, ref, pos_tol=bands, backend="c")
     assert BatchSim(IdealBatch(2), gains, ref, pos_tol=bands, backend="auto").backend == "numpy"
     assert BatchSim(IdealBatch(2), gains, ref, pos_tol=bands[:MAX_TOL], backend="c").backend == "c"
+
+
+def test_other_exponents_layers_and_switching_match_numpy(backend):
+    """The configuration branches a default run does not take: observer exponents μ ≠ ½, λ ≠ 2
+    (the general powers), Y(0) = e-dot, boundary layers, the switching term of the baseline.
+
+    (With μ = 0.4 in the attitude observer the three backends agree to 1e-13 for 0.4 s and then
+    drift apart by ~1e-3 within 1 s, each from the other two: the last-bit sensitivity of
+    docs/sweep.md, not a difference in the equations.)"""
+    g0 = replace(FtsmcGains(), limits=IDEAL_LIMITS)
+    gains = replace(
+        g0,
+        pos_obs=replace(g0.pos_obs, mu=0.6, lam=1.7, y0_error=True),
+        att_obs=replace(g0.att_obs, mu=0.6, lam=2.5, y0_error=True),
+        pos_smc=replace(g0.pos_smc, boundary_layer=0.05, switching_gain=0.3),
+        att_smc=replace(g0.att_smc, boundary_layer=0.05, switching_gain=0.2))
+    X0 = _initial(N, seed=17)
+    dist = SineDisturbance(phases=np.random.default_rng(2).uniform(0, 6.0, (6, N)))
+    a, b = _pair(lambda: IdealBatch(N, disturbance=dist), gains, [0.1, 0.2, 0.5], X0, 1.5, backend)
+    assert not b.failed.any()
+    _same(a, b)
