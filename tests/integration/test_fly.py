@@ -93,11 +93,15 @@ def test_ctrl_c_sends_stop_and_exits_130(tmp_path):
     log = tmp_path / "int.csv"
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     # paced at half real time: the 31 s mission takes 62 s of wall time, so the interrupt lands
-    # mid-flight even if this process is held up for a while on a busy machine
+    # mid-flight even if this process is held up for a while on a busy machine. SIGINT is reset
+    # to its default for the child: a test run started in the background of a non-interactive
+    # shell ignores SIGINT, the child would inherit that, and Python keeps an ignored SIGINT
+    # ignored (as any program should, under nohup and the like).
     proc = subprocess.Popen(
         [sys.executable, "-m", "cfctl", "fly", "missions/paper_step.yaml", "--no-live",
          "--uri", "sitl://?realtime=0.5", "--log", str(log)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     deadline = time.monotonic() + 45
     rows = 0
     while time.monotonic() < deadline and proc.poll() is None:
