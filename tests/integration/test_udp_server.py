@@ -67,9 +67,15 @@ def test_log_period_is_firmware_time(server):
     assert s.recv(64) == bytes([0x5D, 6, 1, 0])
     s.send(bytes([0x5D, 3, 1, 1]))  # start, 10 ms firmware period
     stamps = []
-    t_end = time.monotonic() + 0.5
-    while time.monotonic() < t_end:
-        d = s.recv(64)
+    # 0.4 s of wall time = 0.8 s of firmware time: inside the firmware's 1 s radio-activity
+    # timeout, after which it resets the log blocks (this client sends nothing meanwhile)
+    t_end = time.monotonic() + 0.4
+    while (left := t_end - time.monotonic()) > 0:
+        s.settimeout(max(left, 1e-3))
+        try:
+            d = s.recv(64)
+        except TimeoutError:
+            break
         if d[0] & 0xF3 == 0x52:
             stamps.append((time.monotonic(), int.from_bytes(d[2:5], "little")))
     s.close()
