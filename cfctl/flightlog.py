@@ -188,6 +188,15 @@ class FlightLog:
     def phase_mask(self, phase: str) -> np.ndarray:
         return np.asarray(self.columns["phase"]) == phase
 
+    def mission_rows(self) -> np.ndarray:
+        """Indices of the rows of the mission phase; every row for a log without phases (or
+        none in the mission: e.g. a flight that ended during the take-off)."""
+        if "phase" in self.columns:
+            m = self.phase_mask("mission")
+            if m.any():
+                return np.flatnonzero(m)
+        return np.arange(len(self))
+
 
 TEXT_COLUMNS = {"phase"}
 

@@ -47,14 +47,6 @@ OBSERVER_RE = re.compile(r"^d[12][a-z]+_hat")
 SURFACE_RE = re.compile(r"^s[12][a-z]+$")
 
 
-def _rows(log: FlightLog) -> np.ndarray:
-    if "phase" in log:
-        m = log.phase_mask("mission")
-        if m.any():
-            return np.flatnonzero(m)
-    return np.arange(len(log))
-
-
 def _panels(log: FlightLog) -> list[tuple[str, list[tuple[str, str | None]]]]:
     """(title, [(column, reference column or None)]) for the columns the log has."""
     cols = log.columns
@@ -88,9 +80,9 @@ def plot_log(log: FlightLog, out: str | Path, compare: FlightLog | None = None,
         raise InputError(str(log.path), "header", "no plottable columns (x_m, roll_rad, …)")
     fig, axes = plt.subplots(len(panels), 1, figsize=(10, 2.2 * len(panels) + 0.6), sharex=True,
                              squeeze=False)
-    rows = _rows(log)
+    rows = log.mission_rows()
     t = log["t_s"][rows]
-    crow = _rows(compare) if compare is not None else None
+    crow = compare.mission_rows() if compare is not None else None
     for ax, (name, series) in zip(axes[:, 0], panels, strict=True):
         for i, (col, ref) in enumerate(series):
             color = f"C{i}"

@@ -161,14 +161,6 @@ def detect_steps(ref: np.ndarray, min_step: float = 0.01) -> list[int]:
     return [int(ok[i + 1]) for i in np.flatnonzero(jumps)]
 
 
-def _mission_rows(log: FlightLog) -> np.ndarray:
-    if "phase" in log:
-        m = log.phase_mask("mission")
-        if m.any():
-            return np.flatnonzero(m)
-    return np.arange(len(log))
-
-
 def backend_of(log: FlightLog) -> str:
     """``sitl``, ``udp``, ``radio``, … from the sidecar's URI (``unknown`` without one)."""
     uri = str(log.meta.get("uri", "") or "")
@@ -178,7 +170,7 @@ def backend_of(log: FlightLog) -> str:
 def analyse(log: FlightLog, *, band_m: float | None = None, band_pct: float = 2.0,
             min_step_m: float = 0.01, axes: Sequence[str] = AXES) -> LogReport:
     """Step metrics of every reference step in the mission rows of ``log``."""
-    rows = _mission_rows(log)
+    rows = log.mission_rows()
     t = log["t_s"][rows]
     steps: list[StepMetrics] = []
     rmse: dict[str, float] = {}

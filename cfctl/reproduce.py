@@ -329,26 +329,23 @@ def plot_sec51(r: Sec51Result, out: Path, which: tuple[str, ...]) -> list[Path]:
             a.grid(alpha=0.3)
         fig.suptitle("Fig. 3: disturbances and their estimates")
         paths.append(_save(fig, out / "fig3.png", plt))
+
+    def error_figure(name: str, e: np.ndarray, axes, ylabel: str, title: str) -> None:
+        fig, ax = plt.subplots(figsize=(7, 3.5))
+        for i, n in enumerate(axes):
+            ax.plot(t, e[:, i], label=f"e_{n}")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel(ylabel)
+        ax.grid(alpha=0.3)
+        ax.legend()
+        fig.suptitle(title)
+        paths.append(_save(fig, out / f"{name}.png", plt))
+
     if "fig4" in which:
-        fig, ax = plt.subplots(figsize=(7, 3.5))
-        for i, n in enumerate("xyz"):
-            ax.plot(t, r.e_p[:, i], label=f"e_{n}")
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("position error [m]")
-        ax.grid(alpha=0.3)
-        ax.legend()
-        fig.suptitle("Fig. 4: position tracking error")
-        paths.append(_save(fig, out / "fig4.png", plt))
+        error_figure("fig4", r.e_p, "xyz", "position error [m]", "Fig. 4: position tracking error")
     if "fig5" in which:
-        fig, ax = plt.subplots(figsize=(7, 3.5))
-        for i, n in enumerate(("φ", "θ", "ψ")):
-            ax.plot(t, r.e_theta[:, i], label=f"e_{n}")
-        ax.set_xlabel("t [s]")
-        ax.set_ylabel("attitude error [rad]")
-        ax.grid(alpha=0.3)
-        ax.legend()
-        fig.suptitle("Fig. 5: attitude tracking error (vs filtered Θ_d)")
-        paths.append(_save(fig, out / "fig5.png", plt))
+        error_figure("fig5", r.e_theta, ("φ", "θ", "ψ"), "attitude error [rad]",
+                     "Fig. 5: attitude tracking error (vs filtered Θ_d)")
     if "fig6" in which:
         fig, axs = plt.subplots(4, 1, figsize=(7, 7), sharex=True)
         axs[0].plot(t, r.u1)

@@ -62,6 +62,17 @@ _PI = math.pi
 _TWO_PI = 2.0 * math.pi
 
 
+def _sum_sq3(V: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> np.ndarray:
+    """V[0]² + V[1]² + V[2]² of a (3, N) array into ``out`` (``tmp``: scratch of N), summed in
+    that order (the compiled kernels and the scalar reference use the same order)."""
+    np.multiply(V[0], V[0], out=out)
+    np.multiply(V[1], V[1], out=tmp)
+    out += tmp
+    np.multiply(V[2], V[2], out=tmp)
+    out += tmp
+    return out
+
+
 # ------------------------------------------------------------------------------------------------
 # parameters and disturbances
 # ------------------------------------------------------------------------------------------------
@@ -663,12 +674,7 @@ class BatchCascade:
             return
         D, Y, DH = L.DL, L.Y, L.DH
         nrm, c, t1 = L.nrm, L.c, L.t1
-        np.multiply(D[0], D[0], out=nrm)
-        np.multiply(D[1], D[1], out=t1)
-        nrm += t1
-        np.multiply(D[2], D[2], out=t1)
-        nrm += t1
-        np.sqrt(nrm, out=nrm)
+        np.sqrt(_sum_sq3(D, nrm, t1), out=nrm)
         # c = −k1 ‖Δ‖^(μ−1) − k2 ‖Δ‖^(λ−1); at Δ = 0 the term c Δ is 0 (Remark 4): flooring ‖Δ‖
         # at 1e-300 keeps c finite there, so c Δ = 0 without a special case
         np.maximum(nrm, 1e-300, out=nrm)
@@ -722,12 +728,7 @@ class BatchCascade:
         self._guard(u)
         t = self._ta
         un, num = t[0], t[1]
-        np.multiply(u[0], u[0], out=un)
-        np.multiply(u[1], u[1], out=num)
-        un += num
-        np.multiply(u[2], u[2], out=num)
-        un += num
-        np.sqrt(un, out=un)
+        np.sqrt(_sum_sq3(u, un, num), out=un)
         np.multiply(un, g.mass_kg, out=self.thrust)
         sps, cps = S[2], C[2]
         # θ_d = arctan((ũ1 cψ + ũ2 sψ)/ũ3), φ_d = arcsin((ũ1 sψ − ũ2 cψ)/‖Ũ1‖)
@@ -1120,14 +1121,7 @@ class BatchSim:
         loops = ((c.pos, self.pos_settle),) if self._translational else (
             (c.pos, self.pos_settle), (c.att, self.att_settle))
         for L, tr in loops:
-            e2, t2 = self._e2, self._t2
-            E = L.E
-            np.multiply(E[0], E[0], out=e2)
-            np.multiply(E[1], E[1], out=t2)
-            e2 += t2
-            np.multiply(E[2], E[2], out=t2)
-            e2 += t2
-            tr.update(t, e2, self.dt)
+            tr.update(t, _sum_sq3(L.E, self._e2, self._t2), self.dt)
 
     def step(self) -> None:
         """One tick: controller on the present state, then one plant step of 1/tick_hz."""

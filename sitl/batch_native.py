@@ -32,7 +32,6 @@ import ctypes as ct
 import hashlib
 import math
 import platform
-import time
 from concurrent.futures import ThreadPoolExecutor
 from functools import cache
 from pathlib import Path
@@ -60,7 +59,7 @@ from sitl.batch_kernel_io import (
 )
 from sitl.batch_kernel_io import supports as _kernel_supports
 
-__all__ = ["advance", "available", "compile_seconds", "library", "supports", "switches"]
+__all__ = ["advance", "available", "library", "supports", "switches"]
 
 SOURCE = Path(__file__).parent / "native" / "batch_kernel.c"
 MAX_TOL = 8
@@ -80,9 +79,6 @@ def _flags() -> tuple[str, ...]:
     x86 = platform.machine().lower() in ("x86_64", "amd64")
     return _BASE_FLAGS + (_X86_FLAGS if x86 else ())
 
-
-compile_seconds: dict[str, float] = {}
-"""Wall time of building (or finding in the cache) and loading the library [s]."""
 
 _D = ct.POINTER(ct.c_double)
 _I = ct.POINTER(ct.c_int64)
@@ -158,7 +154,6 @@ def library(config: tuple[tuple[str, int], ...] | None = None) -> _Lib:
 
     if config is None:
         config = switches(_default_params())
-    t0 = time.perf_counter()
     name = f"cfctl_batch_{_cpu_key()}"
     if host_compiler() is None:
         raise CfctlError("no C compiler found (install gcc or set CC)")
@@ -172,7 +167,6 @@ def library(config: tuple[tuple[str, int], ...] | None = None) -> _Lib:
         except (CfctlError, OSError) as e:
             errors.append(str(e))
             continue
-        compile_seconds.setdefault("build", time.perf_counter() - t0)
         return lib
     raise CfctlError("the C batch kernel failed to build:\n" + "\n".join(errors))
 

@@ -144,6 +144,27 @@ def _smc(gs, e, ev):
 
 
 @njit(cache=True, error_model="numpy")
+def _law3(gs, e0, e1, e2, v0, v1, v2, b0, b1, b2, h0, h1, h2):
+    """Both loops' command on three axes: b + u*(e, ė) − D̂ (position (26)–(27) before + g E_z, with
+    b = p̈_d; attitude τ (45) with b = F)."""
+    u0 = b0 + _smc(gs, e0, v0)[1]
+    u1 = b1 + _smc(gs, e1, v1)[1]
+    u2 = b2 + _smc(gs, e2, v2)[1]
+    u0 -= h0
+    u1 -= h1
+    u2 -= h2
+    return u0, u1, u2
+
+
+@njit(cache=True, error_model="numpy")
+def _obs_start(y0_error, v0, v1, v2):
+    """An observer's state on the first tick: Y = ė (``y0_error``) or 0, D̂ = 0."""
+    if y0_error != 0.0:
+        return v0, v1, v2, 0.0, 0.0, 0.0
+    return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+
+
+@njit(cache=True, error_model="numpy")
 def _observer(go, dt, d0, d1, d2, f0, f1, f2, y0, y1, y2, h0, h1, h2):
     """`BatchCascade._observer` for one vehicle: returns the new (Y, D̂).
 
@@ -366,21 +387,10 @@ def _kernel_py(Z, Q, P, ts, sw, cw, flags, tick0, h,
                 pe0, pe1, pe2 = x - rp0, y - rp1, z - rp2
                 pv0, pv1, pv2 = vx - rv0, vy - rv1, vz - rv2
                 if first:
-                    if q_g_pobs_6 != 0.0:
-                        py0, py1, py2 = pv0, pv1, pv2
-                    else:
-                        py0, py1, py2 = 0.0, 0.0, 0.0
-                    ph0, ph1, ph2 = 0.0, 0.0, 0.0
+                    py0, py1, py2, ph0, ph1, ph2 = _obs_start(q_g_pobs_6, pv0, pv1, pv2)
                 dl0, dl1, dl2 = py0 - pv0, py1 - pv1, py2 - pv2
-                _, us0 = _smc(psmc, pe0, pv0)
-                _, us1 = _smc(psmc, pe1, pv1)
-                _, us2 = _smc(psmc, pe2, pv2)
-                u0 = ra0 + us0
-                u1 = ra1 + us1
-                u2 = ra2 + us2
-                u0 -= ph0
-                u1 -= ph1
-                u2 -= ph2
+                u0, u1, u2 = _law3(psmc, pe0, pe1, pe2, pv0, pv1, pv2, ra0, ra1, ra2,
+                                   ph0, ph1, ph2)
                 u2 += g
                 # guard_thrust_vector
                 if not u2 >= q_g_min_u3:      # np.maximum: nan stays nan
@@ -489,11 +499,7 @@ def _kernel_py(Z, Q, P, ts, sw, cw, flags, tick0, h,
                 av1 = thd - f3
                 av2 = psid - ryaw_rate
                 if first:
-                    if q_g_aobs_6 != 0.0:
-                        ay0, ay1, ay2 = av0, av1, av2
-                    else:
-                        ay0, ay1, ay2 = 0.0, 0.0, 0.0
-                    ah0, ah1, ah2 = 0.0, 0.0, 0.0
+                    ay0, ay1, ay2, ah0, ah1, ah2 = _obs_start(q_g_aobs_6, av0, av1, av2)
                 dl0, dl1, dl2 = ay0 - av0, ay1 - av1, ay2 - av2
                 g0 = wy * wz
                 g0 *= (izz - iyy) / ixx
@@ -523,15 +529,7 @@ def _kernel_py(Z, Q, P, ts, sw, cw, flags, tick0, h,
                 F0 += fdd0
                 F1 += fdd1
                 F2 += ryaw_acc
-                _, us0 = _smc(asmc, ae0, av0)
-                _, us1 = _smc(asmc, ae1, av1)
-                _, us2 = _smc(asmc, ae2, av2)
-                T0 = us0 + F0
-                T1 = us1 + F1
-                T2 = us2 + F2
-                T0 -= ah0
-                T1 -= ah1
-                T2 -= ah2
+                T0, T1, T2 = _law3(asmc, ae0, ae1, ae2, av0, av1, av2, F0, F1, F2, ah0, ah1, ah2)
                 m0 = T0 - sth * T2
                 m0 *= ixx
                 tmp = cthg * T2
