@@ -7,10 +7,10 @@ through the same conversion.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
+from cfctl import units
 from cfctl.link.base import State
 
 LOG_TYPE_SIZES = {
@@ -78,10 +78,8 @@ def state_from_log(values: Mapping[str, float], t_s: float) -> State:
     ``stateEstimate.pitch`` is published with the legacy inverted sign; ``gyro.*`` is a
     right-handed body rate in deg/s.
     """
-    # Called for every telemetry update: positional arguments and inlined unit conversions
-    # (the same expressions as `units.rad` / `units.pitch_from_firmware`).
     get = values.get
-    r = _DEG2RAD
+    rad = units.rad
     return State(
         t_s,
         float(values["stateEstimate.x"]),
@@ -90,12 +88,12 @@ def state_from_log(values: Mapping[str, float], t_s: float) -> State:
         float(values["stateEstimate.vx"]),
         float(values["stateEstimate.vy"]),
         float(values["stateEstimate.vz"]),
-        values["stateEstimate.roll"] * r,
-        -(values["stateEstimate.pitch"] * r),
-        values["stateEstimate.yaw"] * r,
-        values["gyro.x"] * r,
-        values["gyro.y"] * r,
-        values["gyro.z"] * r,
+        rad(values["stateEstimate.roll"]),
+        units.pitch_from_firmware(values["stateEstimate.pitch"]),
+        rad(values["stateEstimate.yaw"]),
+        rad(values["gyro.x"]),
+        rad(values["gyro.y"]),
+        rad(values["gyro.z"]),
         float(get("pm.vbat", _NAN)),
         int(get("supervisor.info", 0)),
         (int(get("motor.m1", 0)), int(get("motor.m2", 0)), int(get("motor.m3", 0)),
@@ -103,5 +101,4 @@ def state_from_log(values: Mapping[str, float], t_s: float) -> State:
     )
 
 
-_DEG2RAD = math.pi / 180.0
 _NAN = float("nan")
