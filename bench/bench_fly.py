@@ -21,9 +21,10 @@ mixer) · radio/link (`SitlLink.sleep_until` and its telemetry sampling and radi
 `health`) · host FTSMC · CSV logging · runner (the rest: reference, safety checks, rows, command
 packing through cflib).
 
-With ``--baseline REV`` only ``host`` and ``host_kalman`` (the ideal profile with the Kalman
-estimator: the same flight in trees before and after profiles) are flown, by revision REV and by
-this tree in fresh interpreters alternating per repeat (`bench/baseline_rev.py`), with their ratios.
+With ``--baseline REV`` only ``host``, ``host_kalman`` (the ideal profile with the Kalman
+estimator: the same flight in trees before and after profiles) and ``host_flowdeck`` (NaN for a
+revision without profiles) are flown, by revision REV and by this tree in fresh interpreters
+alternating per repeat (`bench/baseline_rev.py`), with their ratios.
 
 Prints one JSON line on stdout and tables on stderr. Run: ``python bench/bench_fly.py``.
 """
@@ -211,8 +212,15 @@ KALMAN_ROWS = (
     "f.fly(Mode.HOST, tmp / 'warm.csv', p)\n"
     "el, sim, _, _ = f.fly(Mode.HOST, tmp / 'host.csv', p)\n"
     "elk, simk, _, _ = f.fly(Mode.HOST, tmp / 'kalman.csv', p, f.KALMAN_URI)\n"
-    "print(json.dumps({'host': el / sim * 1e3, 'host_kalman': elk / simk * 1e3}))")
-"""The truth and Kalman host flights [µs per simulated ms], as run in either tree."""
+    "out = {'host': el / sim * 1e3, 'host_kalman': elk / simk * 1e3}\n"
+    "try:\n"
+    "    elf, simf, _, _ = f.fly(Mode.HOST, tmp / 'flowdeck.csv', p, 'sitl://?profile=flowdeck')\n"
+    "    out['host_flowdeck'] = elf / simf * 1e3\n"
+    "except Exception:\n"
+    "    out['host_flowdeck'] = float('nan')\n"
+    "print(json.dumps(out))")
+"""The truth, Kalman and (where the tree has profiles) Flow-deck host flights [µs per simulated
+ms], as run in either tree."""
 
 
 def compare_kalman(rev: str, repeat: int) -> int:
@@ -226,7 +234,8 @@ def compare_kalman(rev: str, repeat: int) -> int:
     print(f"{'flight (µs per simulated ms, best)':34s} {rev[:12]:>10s} {'this tree':>10s} {'ratio':>7s} "
           f"{'median pair ratio':>18s}", file=sys.stderr)
     for k, label in (("host", "host FTSMC, estimator=truth"),
-                     ("host_kalman", "host FTSMC, Kalman + Flow deck")):
+                     ("host_kalman", "host FTSMC, Kalman + Flow deck"),
+                     ("host_flowdeck", "host FTSMC, profile flowdeck")):
         r = rows[k]
         print(f"{label:34s} {r['baseline']:10.2f} {r['this']:10.2f} {r['ratio_of_best']:7.2f} "
               f"{r['median_pair_ratio']:18.2f}   (× real time {1e3 / r['baseline']:.1f} → "
