@@ -15,7 +15,11 @@ integer options, both ends included) or ``NAME=A,B,C`` (one of the values, equal
 
 With ``controllers=("ftsmc", "pid")`` every draw is flown by both, so the comparison is paired.
 Per flight the summary (`FlightSummary`) holds the outcome, the abort reason and its kind, and
-the step metrics of `cfctl.report` (the same code as ``cfctl report``) of its log; `CampaignResult`
+the step metrics of `cfctl.report` (the same code as ``cfctl report``) of its log, and — since the
+log carries the SITL's ground truth — the same flight judged by the true state (`cfctl.sim_flight`):
+the true-position RMSE, how far the estimate had drifted from the vehicle by the end, the true
+tilt. On the default Flow-deck vehicle these differ from the estimate's figures: the controller
+tracks its estimate, the estimate drifts. `CampaignResult`
 aggregates: success rate by reason, distributions per step and metric, the worst flights, the
 rank correlation of each outcome with each factor, and the paired FTSMC − PID differences.
 The engine (`cfctl.engine`: processes or Dask) only schedules the flights.
@@ -51,7 +55,8 @@ PARAMS_FACTOR = "params"
 """The factor that picks the controller's parameter file."""
 NOT_VARIED = ("realtime",)
 """Options that change how a flight is paced, not what is flown."""
-OUTCOMES = ("rmse_m", "max_error_m", "max_tilt_deg", "worst_settling_s", "aborted")
+OUTCOMES = ("rmse_m", "max_error_m", "max_tilt_deg", "true_rmse_m", "drift_m", "worst_settling_s",
+            "aborted")
 """Per-flight outcomes the sensitivity is computed for."""
 
 
@@ -254,6 +259,12 @@ class FlightSummary:
     """‖p − p_ref‖ RMS over the mission rows [m] (NaN without mission rows)."""
     max_error_m: float = math.nan
     """Largest ‖p − p_ref‖ over the mission rows [m]."""
+    true_rmse_m: float = math.nan
+    """‖p_true − p_ref‖ RMS over the mission rows [m]: the flight as a motion-capture room sees it."""
+    drift_m: float = math.nan
+    """‖p − p_true‖ at the last mission row [m]: how far the estimate ended from the vehicle."""
+    max_true_tilt_deg: float = math.nan
+    """Largest true tilt over the mission [deg]."""
     sim_s: float = 0.0
     """Simulated seconds of the flight (last log time)."""
     cpu_s: float = 0.0
@@ -284,6 +295,7 @@ def run_flight(cfg: CampaignConfig, index: int, controller: str) -> FlightSummar
     from cfctl.commands.fly import fly_mission
     from cfctl.flightlog import read_flight_log
     from cfctl.report import analyse
+    from cfctl.sim_flight import truth_metrics
 
     t_cpu = time.process_time()
     draws = draws_for(cfg, index)
@@ -318,6 +330,8 @@ def run_flight(cfg: CampaignConfig, index: int, controller: str) -> FlightSummar
         err2 = sum((log[f"{a}_m"][rows] - log[f"{a}_ref_m"][rows]) ** 2 for a in ("x", "y", "z"))
         err2 = err2[np.isfinite(err2)]
         kept = None if not (cfg.logs_dir or cfg.log_path) else str(result.log_path)
+        truth = truth_metrics(log)
+        drift = truth.get("estimate_drift_m", {})
         return FlightSummary(
             **common, outcome=result.outcome.value, reason=result.reason,
             kind=reason_kind(result.outcome.value, result.reason), rows=result.rows,
@@ -325,6 +339,9 @@ def run_flight(cfg: CampaignConfig, index: int, controller: str) -> FlightSummar
             axis_rmse_m=tuple(sorted(rep.axis_rmse_m.items())),
             rmse_m=float(np.sqrt(err2.mean())) if err2.size else math.nan,
             max_error_m=float(np.sqrt(err2.max())) if err2.size else math.nan,
+            true_rmse_m=float(truth.get("true_rms_3d_m", math.nan)),
+            drift_m=math.sqrt(sum(d * d for d in drift.values())) if len(drift) == 3 else math.nan,
+            max_true_tilt_deg=units.deg(float(truth.get("max_true_tilt_rad", math.nan))),
             sim_s=float(log["t_s"][-1]) if len(log) else 0.0,
             cpu_s=time.process_time() - t_cpu, log_path=kept)
 
@@ -370,7 +387,8 @@ class CampaignResult:
                 examples.setdefault(f.kind, f"#{f.index}: {f.reason}")
         metrics = {name: distribution(np.array([f.value(name) for f in ok]), unit, "n", "undefined")
                    for name, unit in (("rmse_m", "m"), ("max_error_m", "m"),
-                                      ("max_tilt_deg", "deg"))}
+                                      ("max_tilt_deg", "deg"), ("true_rmse_m", "m"), ("drift_m", "m"),
+                                      ("max_true_tilt_deg", "deg"))}
         return {
             "flights": len(fl), "completed": len(ok), "aborted": len(fl) - len(ok),
             "success_rate": len(ok) / len(fl) if fl else math.nan,
@@ -403,7 +421,8 @@ class CampaignResult:
         out = []
         for f in bad + done[:max(0, k - len(bad))]:
             out.append({"index": f.index, "outcome": f.outcome, "kind": f.kind, "reason": f.reason,
-                        "rmse_m": f.rmse_m, "max_tilt_deg": f.max_tilt_deg, "draws": dict(f.draws),
+                        "rmse_m": f.rmse_m, "true_rmse_m": f.true_rmse_m, "drift_m": f.drift_m,
+                        "max_tilt_deg": f.max_tilt_deg, "draws": dict(f.draws),
                         "rerun": self.rerun(f)})
         return out
 
@@ -415,7 +434,7 @@ class CampaignResult:
         out: dict = {"pairs": len(pairs), "both_completed": len(both),
                      "only_ftsmc_completed": sum(a.completed and not b.completed for a, b in pairs),
                      "only_pid_completed": sum(b.completed and not a.completed for a, b in pairs)}
-        for name in ("rmse_m", "max_error_m", "max_tilt_deg"):
+        for name in ("rmse_m", "max_error_m", "max_tilt_deg", "true_rmse_m", "drift_m"):
             d = np.array([a.value(name) - b.value(name) for a, b in both])
             d = d[np.isfinite(d)]
             if d.size:

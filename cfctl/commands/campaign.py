@@ -12,7 +12,14 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from cfctl.campaign import CONTROLLERS, PARAMS_FACTOR, CampaignConfig, CampaignResult, parse_factor
+from cfctl.campaign import (
+    CONTROLLERS,
+    OUTCOMES,
+    PARAMS_FACTOR,
+    CampaignConfig,
+    CampaignResult,
+    parse_factor,
+)
 from cfctl.commands.engine_args import add_engine_arguments, engine_options, print_summary, progress_bar
 from cfctl.errors import InputError
 from cfctl.flight import Mode
@@ -135,6 +142,17 @@ def render(summary: dict) -> list:
                   _f(r.get("max_m"), scale=100), _f(e.get("p50_m"), scale=100),
                   _f(e.get("max_m"), scale=100), _f(a.get("p50_deg"), ".1f"), _f(a.get("max_deg"), ".1f"))
     out.append(t)
+    t = _table("the same flights judged by the true state (SITL ground truth)",
+               ["controller", "true RMSE p50 cm", "p90", "max", "drift p50 cm", "p90", "max",
+                "true tilt max °"],
+               caption="drift: ‖estimate − truth‖ at the end; the controller only sees the estimate")
+    for name, s in summary["controllers"].items():
+        r, d, a = (s["mission"][k] for k in ("true_rmse_m", "drift_m", "max_true_tilt_deg"))
+        t.add_row(name, _f(r.get("p50_m"), scale=100), _f(r.get("p90_m"), scale=100),
+                  _f(r.get("max_m"), scale=100), _f(d.get("p50_m"), scale=100),
+                  _f(d.get("p90_m"), scale=100), _f(d.get("max_m"), scale=100),
+                  _f(a.get("max_deg"), ".1f"))
+    out.append(t)
     t = _table("per step (completed flights): p50 / p90", ["step", "ctrl", "rise s", "OS %", "settle s",
                                                            "not settled", "RMSE cm"],
                caption=f"settling band {c['settling_band_pct']:g} % of the step; rise 10–90 %")
@@ -149,10 +167,11 @@ def render(summary: dict) -> list:
     if worst:
         example = worst[0][1]["rerun"]
         t = _table("worst flights (aborted first, then largest RMSE)",
-                   ["ctrl #", "outcome", "RMSE cm", "tilt °", "draws"])
+                   ["ctrl #", "outcome", "RMSE cm", "true cm", "drift cm", "tilt °", "draws"])
         for name, w in worst:
             draws = " ".join(f"{k}={_short(v)}" for k, v in w["draws"].items())
             t.add_row(f"{name} {w['index']}", w["kind"], _f(w["rmse_m"], scale=100),
+                      _f(w["true_rmse_m"], scale=100), _f(w["drift_m"], scale=100),
                       _f(w["max_tilt_deg"], ".1f"), draws)
         out.append(t)
         out.append(Text(f"fly #{worst[0][1]['index']} again alone: {example['campaign']}\n"
@@ -160,12 +179,13 @@ def render(summary: dict) -> list:
     sens = [(n, s["sensitivity"]) for n, s in summary["controllers"].items() if s["sensitivity"]]
     if sens:
         t = _table("sensitivity: Spearman ρ of each outcome with each factor (sets: median per value)",
-                   ["factor", "ctrl", "RMSE", "max |e|", "max tilt", "worst settle", "aborted"],
+                   ["factor", "ctrl", "RMSE", "max |e|", "max tilt", "true RMSE", "drift",
+                    "worst settle", "aborted"],
                    caption="* |ρ| > 1.96/√(n−1): unlikely (5 %) if the outcome did not depend on the factor")
         for name, sv in sens:
             for fac, entry in sv.items():
                 cells = []
-                for k in ("rmse_m", "max_error_m", "max_tilt_deg", "worst_settling_s", "aborted"):
+                for k in OUTCOMES:
                     e = entry[k]
                     if "spearman" in e:
                         cells.append(_f(e["spearman"], "+.2f") + ("*" if e["significant_5pct"] else ""))
@@ -180,7 +200,8 @@ def render(summary: dict) -> list:
                    f"{cmp_['only_pid_completed']})", ["outcome", "median Δ", "mean Δ", "FTSMC lower",
                                                      "PID lower"])
         for k, label, scale, unit in (("rmse_m", "RMSE", 100, "cm"), ("max_error_m", "max |e|", 100, "cm"),
-                                      ("max_tilt_deg", "max tilt", 1, "°")):
+                                      ("max_tilt_deg", "max tilt", 1, "°"),
+                                      ("true_rmse_m", "true RMSE", 100, "cm"), ("drift_m", "drift", 100, "cm")):
             if k in cmp_:
                 d = cmp_[k]
                 t.add_row(f"{label} [{unit}]", _f(d["median_difference"], "+.2f", scale),
@@ -215,14 +236,16 @@ def write_outputs(out: Path, res: CampaignResult, summary: dict, console: Consol
     with (out / "flights.csv").open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(["index", "controller", *factor_names, "sitl_seed", "outcome", "kind", "reason",
-                    "rmse_m", "max_error_m", "max_tilt_deg", "sim_s", "cpu_s",
+                    "rmse_m", "max_error_m", "max_tilt_deg", "true_rmse_m", "drift_m",
+                    "max_true_tilt_deg", "sim_s", "cpu_s",
                     *(f"{k}_settling_s" for k in step_keys), "uri"])
         for f in res.flights:
             d = dict(f.draws)
             st = {f"{s.axis}{s.index}": s.settling_time_s for s in f.steps}
             w.writerow([f.index, f.controller, *(d.get(n, "") for n in factor_names), d.get("seed", ""),
-                        f.outcome, f.kind, f.reason, *(_csv(x) for x in (f.rmse_m, f.max_error_m,
-                                                                        f.max_tilt_deg, f.sim_s, f.cpu_s)),
+                        f.outcome, f.kind, f.reason,
+                        *(_csv(x) for x in (f.rmse_m, f.max_error_m, f.max_tilt_deg, f.true_rmse_m,
+                                            f.drift_m, f.max_true_tilt_deg, f.sim_s, f.cpu_s)),
                         *(_csv(st.get(k, math.nan)) for k in step_keys), f.uri])
     try:
         import numpy as np

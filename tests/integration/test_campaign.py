@@ -242,3 +242,22 @@ def test_the_params_factor_flies_each_parameter_file(tmp_path, mission_path, cap
     assert set(per) == set(files) and sum(v["n"] for v in per.values()) == 4
     assert flown == {f for f in files if per[f]["n"]}
     assert main(["campaign", mission_path, "--vary", "params=firmware_params/nope.yaml"]) == 2
+
+
+def test_flights_are_judged_by_the_true_state_too(mission_path):
+    """With the perfect estimate the logged estimate is the true state up to the telemetry's
+    sampling (≤ one 10 ms block period old): true and estimated RMSE agree to a millimetre and
+    nothing drifts. On the Flow-deck vehicle the Kalman estimate wanders from the body (flow
+    noise integrates into position): the drift is centimetres and the true RMSE differs from
+    what the controller saw."""
+    ideal = run_campaign(_cfg(mission_path, n=1, base_uri=IDEAL), LOCAL).flights[0]
+    assert ideal.completed
+    assert abs(ideal.true_rmse_m - ideal.rmse_m) < 1e-3
+    assert ideal.drift_m < 1e-3
+    assert abs(ideal.max_true_tilt_deg - ideal.max_tilt_deg) < 0.01
+    res = run_campaign(_cfg(mission_path, n=1, base_uri="sitl://?profile=flowdeck"), LOCAL)
+    flow = res.flights[0]
+    assert flow.completed and 0.01 < flow.drift_m < 0.5
+    assert abs(flow.true_rmse_m - flow.rmse_m) > 1e-3
+    mission = res.summary()["controllers"]["ftsmc"]["mission"]
+    assert mission["drift_m"]["n"] == 1 and mission["true_rmse_m"]["p50_m"] == pytest.approx(flow.true_rmse_m)
