@@ -201,7 +201,8 @@ def render(summary: dict) -> list:
                                                      "PID lower"])
         for k, label, scale, unit in (("rmse_m", "RMSE", 100, "cm"), ("max_error_m", "max |e|", 100, "cm"),
                                       ("max_tilt_deg", "max tilt", 1, "°"),
-                                      ("true_rmse_m", "true RMSE", 100, "cm"), ("drift_m", "drift", 100, "cm")):
+                                      ("true_rmse_m", "true RMSE", 100, "cm"),
+                                      ("drift_m", "drift", 100, "cm")):
             if k in cmp_:
                 d = cmp_[k]
                 t.add_row(f"{label} [{unit}]", _f(d["median_difference"], "+.2f", scale),
