@@ -96,6 +96,27 @@ def rk4_reference(s: tuple[float, ...], h: float, u1: float, m, d1, d2,
                  for si, a, b, c, d in zip(s, k1, k2, k3, k4, strict=True))
 
 
+_last_sincos: tuple = (None, None, None, ())
+"""(φ, θ, ψ, their sines and cosines) of the last `attitude_sincos` call."""
+
+
+def attitude_sincos(ph: float, th: float, ps: float) -> tuple[float, float, float, float, float, float]:
+    """(sin φ, cos φ, sin θ, cos θ, sin ψ, cos ψ), remembered for the last attitude asked for.
+
+    Within one tick the estimator's specific force, the body drag and the first RK4 stage all
+    need the trigonometry of the same attitude. The memo is keyed by the identity of the angle
+    objects, not their values: the same float objects are the same values (also for −0.0 and NaN),
+    so a hit returns exactly what recomputing would.
+    """
+    global _last_sincos
+    m = _last_sincos
+    if ph is m[0] and th is m[1] and ps is m[2]:
+        return m[3]
+    sc = (math.sin(ph), math.cos(ph), math.sin(th), math.cos(th), math.sin(ps), math.cos(ps))
+    _last_sincos = (ph, th, ps, sc)
+    return sc
+
+
 class RigidBody:
     """Mutable rigid-body state with a fast fixed-step RK4 (eqs 2–5) and ground contact.
 
@@ -163,8 +184,12 @@ class RigidBody:
         by = my * self._iiy + d2y
         bz = mz * self._iiz + d2z
         hh = 0.5 * h
-        # --- k1
-        sph = sin(ph); cph = cos(ph); sth = sin(th); cth = cos(th); sps = sin(ps); cps = cos(ps)
+        # --- k1 (the start attitude's sin/cos were often just asked for: `attitude_sincos`)
+        m = _last_sincos
+        if ph is m[0] and th is m[1] and ps is m[2]:
+            sph, cph, sth, cth, sps, cps = m[3]
+        else:
+            sph = sin(ph); cph = cos(ph); sth = sin(th); cth = cos(th); sps = sin(ps); cps = cos(ps)
         ax1 = sph * sps + cph * cps * sth
         ay1 = cph * sth * sps - cps * sph
         az1 = cph * cth

@@ -16,11 +16,9 @@ disturbance sampled at mid-step.
 
 from __future__ import annotations
 
-import math
-
 from sitl.battery import Battery
 from sitl.config import SitlConfig
-from sitl.dynamics import BodyState, RigidBody
+from sitl.dynamics import BodyState, RigidBody, attitude_sincos
 from sitl.firmware.crtp import CrtpRouter
 from sitl.firmware.estimator import Estimator, StateEstimate
 from sitl.firmware.estimator_kalman import KalmanEstimator
@@ -33,6 +31,8 @@ from sitl.sensors.imu import ImuParams
 from sitl.sensors.zrange import RangeParams
 
 __all__ = ["SitlConfig", "VirtualCrazyflie"]
+
+_NO_DISTURBANCE = (0.0,) * 6
 
 
 def make_estimator(cfg: SitlConfig, body: RigidBody) -> StateEstimate:
@@ -121,6 +121,7 @@ class VirtualCrazyflie:
         est = self.estimator
         record = est.record if est.needs_record else None
         extra = self._dist_active or self._drag is not None
+        external = self._external
         t0 = self.t_ms
         if record is None and not extra:  # the common case, kept branch-free
             for t in range(t0 + 1, t0 + n_ms + 1):
@@ -135,8 +136,8 @@ class VirtualCrazyflie:
             fw_tick(t)
             motors_step()
             if extra:
-                d = self._external(t)
-                body_step(h, motors.u1, motors.mx, motors.my, motors.mz, *d)
+                d1x, d1y, d1z, d2x, d2y, d2z = external(t)
+                body_step(h, motors.u1, motors.mx, motors.my, motors.mz, d1x, d1y, d1z, d2x, d2y, d2z)
             else:
                 body_step(h, motors.u1, motors.mx, motors.my, motors.mz)
             self.t_ms = t
@@ -148,17 +149,18 @@ class VirtualCrazyflie:
         K·Σω (Förster; model doc §1.6), ω from the motors' present thrust.
         """
         s = self.disturbance.sample((t_ms - 0.5) * self._h) if self._dist_active else None
-        d = list(s) if s is not None else [0.0] * 6
-        if self._drag is not None:
+        if self._drag is None:
+            out = tuple(s) if s is not None else _NO_DISTURBANCE
+        else:
+            d1x, d1y, d1z, d2x, d2y, d2z = s if s is not None else _NO_DISTURBANCE
             b = self.body
             cx, cy, cz = self._drag
             if self._rotor_drag is not None:
                 w = self.motors.rotor_speed_sum()
                 kx, ky, kz = self._rotor_drag
                 cx, cy, cz = cx + kx * w, cy + ky * w, cz + kz * w
-            sph, cph = math.sin(b.ph), math.cos(b.ph)
-            sth, cth = math.sin(b.th), math.cos(b.th)
-            sps, cps = math.sin(b.ps), math.cos(b.ps)
+            # the attitude the estimator's specific force has just used and the RK4's first stage uses
+            sph, cph, sth, cth, sps, cps = attitude_sincos(b.ph, b.th, b.ps)
             # R (ZYX, body → world) as scalars; v_body = Rᵀ v, a = R (−c ∘ v_body)
             r00, r01, r02 = cth * cps, cps * sph * sth - cph * sps, sph * sps + cph * cps * sth
             r10, r11, r12 = cth * sps, cph * cps + sph * sth * sps, cph * sth * sps - cps * sph
@@ -167,10 +169,10 @@ class VirtualCrazyflie:
             fx = -cx * (r00 * vx + r10 * vy + r20 * vz)
             fy = -cy * (r01 * vx + r11 * vy + r21 * vz)
             fz = -cz * (r02 * vx + r12 * vy + r22 * vz)
-            d[0] += r00 * fx + r01 * fy + r02 * fz
-            d[1] += r10 * fx + r11 * fy + r12 * fz
-            d[2] += r20 * fx + r21 * fy + r22 * fz
-        out = tuple(d)
+            d1x += r00 * fx + r01 * fy + r02 * fz
+            d1y += r10 * fx + r11 * fy + r12 * fz
+            d1z += r20 * fx + r21 * fy + r22 * fz
+            out = (d1x, d1y, d1z, d2x, d2y, d2z)
         self.d = out
-        self.estimator.d1 = (out[0], out[1], out[2])
+        self.estimator.d1 = out[:3]
         return out

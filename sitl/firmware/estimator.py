@@ -21,7 +21,7 @@ from collections import deque
 from typing import Protocol
 
 from cfctl.units import quaternion_from_euler
-from sitl.dynamics import RigidBody
+from sitl.dynamics import RigidBody, attitude_sincos
 from sitl.firmware.filter import Lpf2p
 
 RAD2DEG = 180.0 / math.pi
@@ -80,9 +80,7 @@ def specific_force(body: RigidBody, d1: tuple[float, float, float], g: float) ->
 
     At rest on the floor it is the reaction to gravity, R^T (0, 0, g).
     """
-    sph, cph = math.sin(body.ph), math.cos(body.ph)
-    sth, cth = math.sin(body.th), math.cos(body.th)
-    sps, cps = math.sin(body.ps), math.cos(body.ps)
+    sph, cph, sth, cth, sps, cps = attitude_sincos(body.ph, body.th, body.ps)
     if body.on_ground:
         wx, wy, wz = 0.0, 0.0, g
         fz = 0.0
