@@ -121,26 +121,24 @@ class Motors:
             f2 += (self.ss2 - f2) * up
             f3 += (self.ss3 - f3) * up
             f4 += (self.ss4 - f4) * up
-        else:
-            f1, f2, f3, f4 = self._step_asymmetric(f1, f2, f3, f4, up, down)
-        self.f1, self.f2, self.f3, self.f4 = f1, f2, f3, f4
+        else:  # spin-up and spin-down with their own time constants
+            d = self.ss1 - f1
+            f1 += d * (up if d > 0.0 else down)
+            d = self.ss2 - f2
+            f2 += d * (up if d > 0.0 else down)
+            d = self.ss3 - f3
+            f3 += d * (up if d > 0.0 else down)
+            d = self.ss4 - f4
+            f4 += d * (up if d > 0.0 else down)
+        self.f1 = f1
+        self.f2 = f2
+        self.f3 = f3
+        self.f4 = f4
         a = self._lever
         self.u1 = f1 + f2 + f3 + f4
         self.mx = a * (f3 + f4 - f1 - f2)
         self.my = a * (f2 + f3 - f1 - f4)
         self.mz = self._k * (f2 + f4 - f1 - f3)
-
-    def _step_asymmetric(self, f1, f2, f3, f4, up, down):
-        """Lag with separate spin-up and spin-down time constants."""
-        d = self.ss1 - f1
-        f1 += d * (up if d > 0.0 else down)
-        d = self.ss2 - f2
-        f2 += d * (up if d > 0.0 else down)
-        d = self.ss3 - f3
-        f3 += d * (up if d > 0.0 else down)
-        d = self.ss4 - f4
-        f4 += d * (up if d > 0.0 else down)
-        return f1, f2, f3, f4
 
     def rotor_speed_sum(self) -> float:
         """Σω_i [rad/s] of the four rotors, ω_i = √(f_i / kf) with kf at hover (model doc §1.4(c))."""
