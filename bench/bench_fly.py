@@ -102,7 +102,7 @@ def _parts():
     from sitl.sensors.zrange import RangeSensor
     from sitl.vehicle import VirtualCrazyflie
 
-    return (("physics", RigidBody, "step"), ("physics", VirtualCrazyflie, "_external"),
+    return (("physics", RigidBody, "step"), ("physics", VirtualCrazyflie, "_drag_coefficients"),
             ("physics", VirtualCrazyflie, "step"),
             ("motors", Motors, "step"), ("motors", Motors, "set_pwm"), ("motors", Motors, "rotor_speed_sum"),
             ("sensors", Imu, "sample"), ("sensors", FlowSensor, "read"), ("sensors", RangeSensor, "read"),

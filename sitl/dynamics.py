@@ -126,7 +126,7 @@ class RigidBody:
 
     __slots__ = ("x", "y", "z", "vx", "vy", "vz", "ph", "th", "ps", "p", "q", "r",
                  "on_ground", "_m", "_g", "_a1", "_a2", "_a3", "_iix", "_iiy", "_iiz",
-                 "fz_body")
+                 "fz_body", "d1")
 
     def __init__(self, params: ModelParams, x: float = 0.0, y: float = 0.0, z: float = 0.0,
                  yaw: float = 0.0) -> None:
@@ -146,6 +146,8 @@ class RigidBody:
         self._iix, self._iiy, self._iiz = 1.0 / params.ixx, 1.0 / params.iyy, 1.0 / params.izz
         self.fz_body = 0.0
         """Thrust specific force along body z of the last step [m/s²] (u1/m)."""
+        self.d1 = (0.0, 0.0, 0.0)
+        """D1 of the last step given ``drag``, the drag included [m/s², world]."""
 
     def set_state(self, **values: float) -> None:
         """Overwrite state fields by `BodyState` name (tests, initial conditions)."""
@@ -165,25 +167,20 @@ class RigidBody:
 
     def step(self, h: float, u1: float, mx: float, my: float, mz: float,
              d1x: float = 0.0, d1y: float = 0.0, d1z: float = 0.0,
-             d2x: float = 0.0, d2y: float = 0.0, d2z: float = 0.0) -> None:
-        """Advance by ``h`` [s] with thrust ``u1`` [N], torques [N·m], disturbances D1, D2."""
+             d2x: float = 0.0, d2y: float = 0.0, d2z: float = 0.0,
+             drag: tuple[float, float, float] | None = None) -> None:
+        """Advance by ``h`` [s] with thrust ``u1`` [N], torques [N·m], disturbances D1, D2.
+
+        ``drag``: (c_x, c_y, c_z) drag per unit mass on the body-frame velocity [1/s]; D1 then
+        gains R (−c ∘ Rᵀ v) at the start state (held over the step like D1; model doc §1.6), and
+        ``d1`` holds the D1 applied, drag included. The RK4's first stage already has R e_z, the
+        third column of R, so the drag is folded in here.
+        """
         k = u1 / self._m
         self.fz_body = k
         g = self._g
         ph, th, ps = self.ph, self.th, self.ps
         sin, cos = math.sin, math.cos
-        if self.on_ground:
-            # Resting on the floor: level; lift off only when the net vertical force is upward.
-            if k * cos(ph) * cos(th) + d1z <= g:
-                return
-            self.on_ground = False
-        vx, vy, vz = self.vx, self.vy, self.vz
-        p, q, r = self.p, self.q, self.r
-        a1, a2, a3 = self._a1, self._a2, self._a3
-        bx = mx * self._iix + d2x
-        by = my * self._iiy + d2y
-        bz = mz * self._iiz + d2z
-        hh = 0.5 * h
         # --- k1 (the start attitude's sin/cos were often just asked for: `attitude_sincos`)
         m = _last_sincos
         if ph is m[0] and th is m[1] and ps is m[2]:
@@ -193,6 +190,31 @@ class RigidBody:
         ax1 = sph * sps + cph * cps * sth
         ay1 = cph * sth * sps - cps * sph
         az1 = cph * cth
+        vx, vy, vz = self.vx, self.vy, self.vz
+        if drag is not None:
+            cx, cy, cz = drag
+            # R (ZYX, body → world) as scalars, its third column (ax1, ay1, az1); v_body = Rᵀ v
+            r00, r01 = cth * cps, cps * sph * sth - cph * sps
+            r10, r11 = cth * sps, cph * cps + sph * sth * sps
+            r20, r21 = -sth, cth * sph
+            fx = -cx * (r00 * vx + r10 * vy + r20 * vz)
+            fy = -cy * (r01 * vx + r11 * vy + r21 * vz)
+            fz = -cz * (ax1 * vx + ay1 * vy + az1 * vz)
+            d1x += r00 * fx + r01 * fy + ax1 * fz
+            d1y += r10 * fx + r11 * fy + ay1 * fz
+            d1z += r20 * fx + r21 * fy + az1 * fz
+            self.d1 = (d1x, d1y, d1z)
+        if self.on_ground:
+            # Resting on the floor: level; lift off only when the net vertical force is upward.
+            if k * cph * cth + d1z <= g:
+                return
+            self.on_ground = False
+        p, q, r = self.p, self.q, self.r
+        a1, a2, a3 = self._a1, self._a2, self._a3
+        bx = mx * self._iix + d2x
+        by = my * self._iiy + d2y
+        bz = mz * self._iiz + d2z
+        hh = 0.5 * h
         w = (sph * q + cph * r) / cth
         dph1 = p + w * sth
         dth1 = cph * q - sph * r

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 from sitl.battery import Battery
 from sitl.config import SitlConfig
-from sitl.dynamics import BodyState, RigidBody, attitude_sincos
+from sitl.dynamics import BodyState, RigidBody
 from sitl.firmware.crtp import CrtpRouter
 from sitl.firmware.estimator import Estimator, StateEstimate
 from sitl.firmware.estimator_kalman import KalmanEstimator
@@ -120,10 +120,10 @@ class VirtualCrazyflie:
         h = self._h
         est = self.estimator
         record = est.record if est.needs_record else None
-        extra = self._dist_active or self._drag is not None
-        external = self._external
+        disturbance = self.disturbance.sample if self._dist_active else None
+        drag = self._drag_coefficients if self._drag is not None else None
         t0 = self.t_ms
-        if record is None and not extra:  # the common case, kept branch-free
+        if record is None and disturbance is None and drag is None:  # the common case, kept branch-free
             for t in range(t0 + 1, t0 + n_ms + 1):
                 fw_tick(t)
                 motors_step()
@@ -135,44 +135,31 @@ class VirtualCrazyflie:
                 record()
             fw_tick(t)
             motors_step()
-            if extra:
-                d1x, d1y, d1z, d2x, d2y, d2z = external(t)
-                body_step(h, motors.u1, motors.mx, motors.my, motors.mz, d1x, d1y, d1z, d2x, d2y, d2z)
-            else:
+            if disturbance is None and drag is None:
                 body_step(h, motors.u1, motors.mx, motors.my, motors.mz)
+                self.t_ms = t
+                continue
+            # the disturbance at mid-step; the body adds the drag to D1
+            s = disturbance((t - 0.5) * h) if disturbance is not None else None
+            d1x, d1y, d1z, d2x, d2y, d2z = s if s is not None else _NO_DISTURBANCE
+            if drag is not None:
+                body_step(h, motors.u1, motors.mx, motors.my, motors.mz,
+                          d1x, d1y, d1z, d2x, d2y, d2z, drag())
+                d1 = body.d1
+            else:
+                body_step(h, motors.u1, motors.mx, motors.my, motors.mz, d1x, d1y, d1z, d2x, d2y, d2z)
+                d1 = (d1x, d1y, d1z)
+            self.d = d1 + (d2x, d2y, d2z)
+            est.d1 = d1
             self.t_ms = t
 
-    def _external(self, t_ms: int) -> tuple[float, ...]:
-        """Disturbance at mid-step plus body drag, as (D1, D2).
-
-        Drag per body axis is −(c + K·Σω)·v_body / m: the linear term c and the rotor-speed term
-        K·Σω (Förster; model doc §1.6), ω from the motors' present thrust.
-        """
-        s = self.disturbance.sample((t_ms - 0.5) * self._h) if self._dist_active else None
-        if self._drag is None:
-            out = tuple(s) if s is not None else _NO_DISTURBANCE
-        else:
-            d1x, d1y, d1z, d2x, d2y, d2z = s if s is not None else _NO_DISTURBANCE
-            b = self.body
-            cx, cy, cz = self._drag
-            if self._rotor_drag is not None:
-                w = self.motors.rotor_speed_sum()
-                kx, ky, kz = self._rotor_drag
-                cx, cy, cz = cx + kx * w, cy + ky * w, cz + kz * w
-            # the attitude the estimator's specific force has just used and the RK4's first stage uses
-            sph, cph, sth, cth, sps, cps = attitude_sincos(b.ph, b.th, b.ps)
-            # R (ZYX, body → world) as scalars; v_body = Rᵀ v, a = R (−c ∘ v_body)
-            r00, r01, r02 = cth * cps, cps * sph * sth - cph * sps, sph * sps + cph * cps * sth
-            r10, r11, r12 = cth * sps, cph * cps + sph * sth * sps, cph * sth * sps - cps * sph
-            r20, r21, r22 = -sth, cth * sph, cph * cth
-            vx, vy, vz = b.vx, b.vy, b.vz
-            fx = -cx * (r00 * vx + r10 * vy + r20 * vz)
-            fy = -cy * (r01 * vx + r11 * vy + r21 * vz)
-            fz = -cz * (r02 * vx + r12 * vy + r22 * vz)
-            d1x += r00 * fx + r01 * fy + r02 * fz
-            d1y += r10 * fx + r11 * fy + r12 * fz
-            d1z += r20 * fx + r21 * fy + r22 * fz
-            out = (d1x, d1y, d1z, d2x, d2y, d2z)
-        self.d = out
-        self.estimator.d1 = out[:3]
-        return out
+    def _drag_coefficients(self) -> tuple[float, float, float]:
+        """Body drag per unit mass per body axis, (c + K·Σω) / m [1/s]: the linear term c and the
+        rotor-speed term K·Σω (Förster; model doc §1.6), ω from the motors' present thrust.
+        `RigidBody.step` applies it as −(c + K·Σω)·v_body / m."""
+        if self._rotor_drag is None:
+            return self._drag
+        cx, cy, cz = self._drag
+        w = self.motors.rotor_speed_sum()
+        kx, ky, kz = self._rotor_drag
+        return (cx + kx * w, cy + ky * w, cz + kz * w)

@@ -122,7 +122,8 @@ def test_rotor_drag_is_proportional_to_rotor_speed_and_body_velocity():
     f = 0.0711
     vcf.motors.f1 = vcf.motors.f2 = vcf.motors.f3 = vcf.motors.f4 = f
     vcf.body.set_state(vx=1.0, vy=-0.5, vz=0.2)
-    d = vcf._external(1)
+    vcf.body.step(vcf.config.dt_s, 0.0, 0.0, 0.0, 0.0, drag=vcf._drag_coefficients())
+    d = vcf.body.d1
     w = 4 * math.sqrt(f / 1.9e-8)
     m = cfg.model.mass_kg
     kx, ky, kz = 9.1785e-7, 9.1785e-7, 10.311e-7
