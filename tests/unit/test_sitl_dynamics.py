@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+import struct
 
 import numpy as np
 import pytest
 
 from sitl.config import SitlConfig
-from sitl.dynamics import RigidBody, rk4_reference
+from sitl.dynamics import RigidBody, attitude_sincos, rk4_reference
 from sitl.model import ModelParams
 from sitl.vehicle import VirtualCrazyflie
 
@@ -66,6 +67,65 @@ def test_hot_path_matches_reference_rk4():
     b.step(0.001, u1, *m, *d1, *d2)
     got = (b.x, b.y, b.z, b.vx, b.vy, b.vz, b.ph, b.th, b.ps, b.p, b.q, b.r)
     np.testing.assert_allclose(got, ref, rtol=1e-12, atol=1e-14)
+
+
+def _bits(values) -> list[bytes]:
+    """Exact float identity (tells −0.0 from 0.0; NaN equals NaN)."""
+    return [struct.pack("<d", v) for v in values]
+
+
+def _body_state(b: RigidBody) -> tuple[float, ...]:
+    return (b.x, b.y, b.z, b.vx, b.vy, b.vz, b.ph, b.th, b.ps, b.p, b.q, b.r)
+
+
+def test_attitude_sincos_returns_exactly_what_math_does():
+    """The memo is keyed by the angle objects: equal values that are other objects (0.0 after
+    −0.0) are recomputed, so the signs of zero and NaN come out as math.sin/cos give them."""
+    for angles in ((0.0, 0.0, 0.0), (-0.0, -0.0, -0.0), (float("nan"), 0.1, -0.2), (0.3, -0.2, 1.0)):
+        ref = [f(a) for a in angles for f in (math.sin, math.cos)]
+        assert _bits(attitude_sincos(*angles)) == _bits(ref)
+        assert _bits(attitude_sincos(*angles)) == _bits(ref)  # the memo's answer
+    assert _bits(attitude_sincos(-0.0, 0.0, 0.0)[:1]) == _bits([-0.0])
+    assert _bits(attitude_sincos(float(0), 0.0, 0.0)[:1]) == _bits([0.0])
+
+
+def _drag_d1(b: RigidBody, c, d1):
+    """D1 plus the body drag R (−c ∘ Rᵀ v), as the vehicle added it before the step took the drag."""
+    sph, cph = math.sin(b.ph), math.cos(b.ph)
+    sth, cth = math.sin(b.th), math.cos(b.th)
+    sps, cps = math.sin(b.ps), math.cos(b.ps)
+    r00, r01, r02 = cth * cps, cps * sph * sth - cph * sps, sph * sps + cph * cps * sth
+    r10, r11, r12 = cth * sps, cph * cps + sph * sth * sps, cph * sth * sps - cps * sph
+    r20, r21, r22 = -sth, cth * sph, cph * cth
+    vx, vy, vz = b.vx, b.vy, b.vz
+    fx = -c[0] * (r00 * vx + r10 * vy + r20 * vz)
+    fy = -c[1] * (r01 * vx + r11 * vy + r21 * vz)
+    fz = -c[2] * (r02 * vx + r12 * vy + r22 * vz)
+    return (d1[0] + (r00 * fx + r01 * fy + r02 * fz), d1[1] + (r10 * fx + r11 * fy + r12 * fz),
+            d1[2] + (r20 * fx + r21 * fy + r22 * fz))
+
+
+@pytest.mark.parametrize("on_ground", [False, True])
+def test_step_with_drag_and_a_memo_hit_is_bit_identical_to_the_plain_step(on_ground):
+    """The drag folded into the step and the first stage's sin/cos taken from `attitude_sincos`
+    give the bits of the plain step with the drag added to D1 beforehand."""
+    state = dict(x=0.1, y=0.2, z=0.0 if on_ground else 1.0, vx=0.0 if on_ground else 0.3,
+                 vy=-0.0 if on_ground else -0.2, vz=0.0 if on_ground else 0.1, roll=0.2, pitch=-0.1,
+                 yaw=1.0, p=1.0, q=-2.0, r=0.5, on_ground=on_ground)
+    c, d1, d2 = (0.007, 0.006, 0.009), (0.1, -0.2, 0.3), (0.5, 0.4, -0.3)
+    for u1 in (0.31, 0.9 * P.weight_n):
+        folded, plain = RigidBody(P), RigidBody(P)
+        folded.set_state(**state)
+        plain.set_state(**state)
+        attitude_sincos(folded.ph, folded.th, folded.ps)  # as the estimator's specific force does
+        expect_d1 = _drag_d1(plain, c, d1)
+        attitude_sincos(0.0, 0.0, 0.0)
+        plain.step(0.001, u1, 1e-5, -2e-5, 3e-6, *expect_d1, *d2)
+        attitude_sincos(folded.ph, folded.th, folded.ps)
+        folded.step(0.001, u1, 1e-5, -2e-5, 3e-6, *d1, *d2, drag=c)
+        assert _bits(_body_state(folded)) == _bits(_body_state(plain))
+        assert folded.on_ground == plain.on_ground
+        assert _bits(folded.d1) == _bits(expect_d1)
 
 
 def test_translational_eq3_direction_of_thrust():
