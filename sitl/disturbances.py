@@ -84,13 +84,20 @@ class Gusts(Disturbance):
             peak = tuple(m * self._amp * self._rng.uniform(-1.0, 1.0) for m in self._mask)
             self._gusts.append((self._next, peak))
             self._next += self._rng.expovariate(self._rate)
-        self._gusts = [(t0, pk) for t0, pk in self._gusts if t_s - t0 < self._dur]
-        out = [0.0] * 6
-        for t0, pk in self._gusts:
-            w = 0.5 * (1.0 - math.cos(2.0 * math.pi * (t_s - t0) / self._dur))
-            for i in range(6):
-                out[i] += w * pk[i]
-        return tuple(out)  # type: ignore[return-value]
+        gusts, dur = self._gusts, self._dur
+        # Gusts start in time order, so t_s − t0 falls along the list: the finished ones lead it.
+        while gusts and not t_s - gusts[0][0] < dur:
+            del gusts[0]
+        o0 = o1 = o2 = o3 = o4 = o5 = 0.0
+        for t0, (p0, p1, p2, p3, p4, p5) in gusts:
+            w = 0.5 * (1.0 - math.cos(2.0 * math.pi * (t_s - t0) / dur))
+            o0 += w * p0
+            o1 += w * p1
+            o2 += w * p2
+            o3 += w * p3
+            o4 += w * p4
+            o5 += w * p5
+        return (o0, o1, o2, o3, o4, o5)
 
 
 class WhiteNoise(Disturbance):

@@ -8,6 +8,7 @@ import pytest
 
 from cfctl.errors import InputError
 from sitl.config import SitlConfig
+from sitl.disturbances import Gusts
 from sitl.model import ThrustMode
 from sitl.vehicle import VirtualCrazyflie
 
@@ -45,6 +46,34 @@ def test_same_seed_same_flight_other_seed_other_flight():
         return v.true_state(), v.log.get("stateEstimate.x")
     assert run(3) == run(3)
     assert run(3) != run(4)
+
+
+class _ReferenceGusts(Gusts):
+    """`Gusts.sample` written straightforwardly: keep the gusts still running, sum them per channel."""
+
+    def sample(self, t_s):
+        while self._next <= t_s:
+            peak = tuple(m * self._amp * self._rng.uniform(-1.0, 1.0) for m in self._mask)
+            self._gusts.append((self._next, peak))
+            self._next += self._rng.expovariate(self._rate)
+        self._gusts = [(t0, pk) for t0, pk in self._gusts if t_s - t0 < self._dur]
+        out = [0.0] * 6
+        for t0, pk in self._gusts:
+            w = 0.5 * (1.0 - math.cos(2.0 * math.pi * (t_s - t0) / self._dur))
+            for i in range(6):
+                out[i] += w * pk[i]
+        return tuple(out)
+
+
+def test_gusts_drop_finished_gusts_and_sum_as_the_straightforward_form():
+    """Many overlapping gusts (8 per second, 1 s each), sampled at mid-steps and at odd times."""
+    mask = (1.0, 0.0, 1.0, 1.0, 0.0, 1.0)
+    fast, ref = Gusts(0.5, mask, 11, rate_hz=8.0), _ReferenceGusts(0.5, mask, 11, rate_hz=8.0)
+    times = [(t - 0.5) * 0.001 for t in range(1, 6001)] + [6.0, 6.0, 7.25, 9.0, 9.0 + 1e-12]
+    for t in times:
+        got, want = fast.sample(t), ref.sample(t)
+        assert [math.copysign(1.0, v) for v in got] == [math.copysign(1.0, v) for v in want]
+        assert got == want
 
 
 def test_latency_delays_the_estimate():
