@@ -14,7 +14,8 @@ W = [[1, Sφ tanθ, Cφ tanθ], [0, Cφ, −Sφ], [0, Sφ/Cθ, Cφ/Cθ]].
 
 u1 [N], M [N·m] and D1, D2 are held constant over one step (zero-order hold, as the motors and
 disturbances are sampled at the step rate). `derivatives` is the plain reference form;
-`RigidBody.step` is the same RK4 written out in scalar locals for speed (the SITL hot path).
+`RigidBody.step` is the same RK4 written out in scalar locals for speed (the SITL hot path); it
+also adds the body drag to D1 when given its coefficients (from R of its first stage).
 
 Ground: the floor is z = 0. A body at or below it whose net vertical acceleration is not
 upwards rests there (z = 0, all velocities zero): on its feet (level) if it touched down tilted

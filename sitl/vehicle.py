@@ -10,8 +10,8 @@ The public surface other modules build on:
 * ``set_oot_controller(obj)`` installs an out-of-tree controller (`sitl.firmware.oot`).
 
 One tick: firmware iteration at the current state (sensors → controller → PWM), then the motor
-lag and one RK4 step of the rigid body with the resulting thrust and torques and the
-disturbance sampled at mid-step.
+lag and one RK4 step of the rigid body with the resulting thrust and torques, the
+disturbance sampled at mid-step and the body drag at the step's start.
 """
 
 from __future__ import annotations
