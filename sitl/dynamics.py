@@ -182,6 +182,8 @@ class RigidBody:
         g = self._g
         ph, th, ps = self.ph, self.th, self.ps
         sin, cos = math.sin, math.cos
+        if self.on_ground and drag is None and k * cos(ph) * cos(th) + d1z <= g:
+            return  # resting on the floor (the check below, early: no drag to add to D1 first)
         # --- k1 (the start attitude's sin/cos were often just asked for: `attitude_sincos`)
         m = _last_sincos
         if ph is m[0] and th is m[1] and ps is m[2]:
