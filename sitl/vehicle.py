@@ -33,6 +33,7 @@ from sitl.sensors.zrange import RangeParams
 __all__ = ["SitlConfig", "VirtualCrazyflie"]
 
 _NO_DISTURBANCE = (0.0,) * 6
+"""(D1, D2) on a tick without a disturbance sample."""
 
 
 def make_estimator(cfg: SitlConfig, body: RigidBody) -> StateEstimate:
@@ -156,7 +157,7 @@ class VirtualCrazyflie:
     def _drag_coefficients(self) -> tuple[float, float, float]:
         """Body drag per unit mass per body axis, (c + K·Σω) / m [1/s]: the linear term c and the
         rotor-speed term K·Σω (Förster; model doc §1.6), ω from the motors' present thrust.
-        `RigidBody.step` applies it as −(c + K·Σω)·v_body / m."""
+        `RigidBody.step` turns them into the drag acceleration R (−coefficients ∘ v_body)."""
         if self._rotor_drag is None:
             return self._drag
         cx, cy, cz = self._drag
