@@ -136,12 +136,7 @@ class Imu:
                 gx, gy, gz = f[0].apply(gx), f[1].apply(gy), f[2].apply(gz)
             if f[3] is not None:
                 ax, ay, az = f[3].apply(ax), f[4].apply(ay), f[5].apply(az)
-        self.gx = gx
-        self.gy = gy
-        self.gz = gz
-        self.ax = ax
-        self.ay = ay
-        self.az = az
+        self.gx, self.gy, self.gz, self.ax, self.ay, self.az = gx, gy, gz, ax, ay, az
         self.sum_gx += gx
         self.sum_gy += gy
         self.sum_gz += gz
