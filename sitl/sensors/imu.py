@@ -96,9 +96,8 @@ class Imu:
     def sample(self, p: float, q: float, r: float, fx: float, fy: float, fz: float, g: float) -> None:
         """One 1 kHz sample: true body rates [rad/s], true body specific force [m/s²], gravity [m/s²]."""
         b = self.bias
-        bgx, bgy, bgz, bax, bay, baz = b
-        gx, gy, gz = p * RAD2DEG + bgx, q * RAD2DEG + bgy, r * RAD2DEG + bgz
-        ax, ay, az = fx / g + bax, fy / g + bay, fz / g + baz
+        gx, gy, gz = p * RAD2DEG + b[0], q * RAD2DEG + b[1], r * RAD2DEG + b[2]
+        ax, ay, az = fx / g + b[3], fy / g + b[4], fz / g + b[5]
         if self._noisy:
             i = self._i
             n = self._buf
@@ -106,18 +105,15 @@ class Imu:
                 n = self._buf = self._noise.refill()
                 i = 0
             sg, sa = self._sg, self._sa
-            n0, n1, n2, n3, n4, n5 = n[i:i + 6]
-            gx, gy, gz = gx + sg * n0, gy + sg * n1, gz + sg * n2
-            ax, ay, az = ax + sa * n3, ay + sa * n4, az + sa * n5
-            k = self._n + 1
-            if k >= BIAS_STEP_MS:
-                k = 0
+            gx, gy, gz = gx + sg * n[i], gy + sg * n[i + 1], gz + sg * n[i + 2]
+            ax, ay, az = ax + sa * n[i + 3], ay + sa * n[i + 4], az + sa * n[i + 5]
+            self._n += 1
+            if self._n >= BIAS_STEP_MS:
+                self._n = 0
                 rg, ra = self._rwg, self._rwa
-                n0, n1, n2, n3, n4, n5 = n[i + 6:i + 12]
-                b[:] = (bgx + rg * n0, bgy + rg * n1, bgz + rg * n2,
-                        bax + ra * n3, bay + ra * n4, baz + ra * n5)
+                b[:] = (b[0] + rg * n[i + 6], b[1] + rg * n[i + 7], b[2] + rg * n[i + 8],
+                        b[3] + ra * n[i + 9], b[4] + ra * n[i + 10], b[5] + ra * n[i + 11])
                 i += 6
-            self._n = k
             self._i = i + 6
         if self._both_lpf:
             # The firmware's biquads (`Lpf2p`'s coefficients b0, a1, a2 with b1 = 2·b0, b2 = b0),
