@@ -10,13 +10,11 @@ The public surface other modules build on:
 * ``set_oot_controller(obj)`` installs an out-of-tree controller (`sitl.firmware.oot`).
 
 One tick: firmware iteration at the current state (sensors → controller → PWM), then the motor
-lag and one RK4 step of the rigid body with the resulting thrust and torques and the
-disturbance sampled at mid-step.
+lag and one RK4 step of the rigid body with the resulting thrust and torques, the
+disturbance sampled at mid-step and the body drag at the step's start.
 """
 
 from __future__ import annotations
-
-import math
 
 from sitl.battery import Battery
 from sitl.config import SitlConfig
@@ -33,6 +31,9 @@ from sitl.sensors.imu import ImuParams
 from sitl.sensors.zrange import RangeParams
 
 __all__ = ["SitlConfig", "VirtualCrazyflie"]
+
+_NO_DISTURBANCE = (0.0,) * 6
+"""(D1, D2) on a tick without a disturbance sample."""
 
 
 def make_estimator(cfg: SitlConfig, body: RigidBody) -> StateEstimate:
@@ -120,9 +121,10 @@ class VirtualCrazyflie:
         h = self._h
         est = self.estimator
         record = est.record if est.needs_record else None
-        extra = self._dist_active or self._drag is not None
+        disturbance = self.disturbance.sample if self._dist_active else None
+        drag = self._drag_coefficients if self._drag is not None else None
         t0 = self.t_ms
-        if record is None and not extra:  # the common case, kept branch-free
+        if record is None and disturbance is None and drag is None:  # the common case, kept branch-free
             for t in range(t0 + 1, t0 + n_ms + 1):
                 fw_tick(t)
                 motors_step()
@@ -134,43 +136,31 @@ class VirtualCrazyflie:
                 record()
             fw_tick(t)
             motors_step()
-            if extra:
-                d = self._external(t)
-                body_step(h, motors.u1, motors.mx, motors.my, motors.mz, *d)
-            else:
+            if disturbance is None and drag is None:
                 body_step(h, motors.u1, motors.mx, motors.my, motors.mz)
+                self.t_ms = t
+                continue
+            # the disturbance at mid-step; the body adds the drag to D1
+            s = disturbance((t - 0.5) * h) if disturbance is not None else None
+            d1x, d1y, d1z, d2x, d2y, d2z = s if s is not None else _NO_DISTURBANCE
+            if drag is not None:
+                body_step(h, motors.u1, motors.mx, motors.my, motors.mz,
+                          d1x, d1y, d1z, d2x, d2y, d2z, drag())
+                d1 = body.d1
+            else:
+                body_step(h, motors.u1, motors.mx, motors.my, motors.mz, d1x, d1y, d1z, d2x, d2y, d2z)
+                d1 = (d1x, d1y, d1z)
+            self.d = d1 + (d2x, d2y, d2z)
+            est.d1 = d1
             self.t_ms = t
 
-    def _external(self, t_ms: int) -> tuple[float, ...]:
-        """Disturbance at mid-step plus body drag, as (D1, D2).
-
-        Drag per body axis is −(c + K·Σω)·v_body / m: the linear term c and the rotor-speed term
-        K·Σω (Förster; model doc §1.6), ω from the motors' present thrust.
-        """
-        s = self.disturbance.sample((t_ms - 0.5) * self._h) if self._dist_active else None
-        d = list(s) if s is not None else [0.0] * 6
-        if self._drag is not None:
-            b = self.body
-            cx, cy, cz = self._drag
-            if self._rotor_drag is not None:
-                w = self.motors.rotor_speed_sum()
-                kx, ky, kz = self._rotor_drag
-                cx, cy, cz = cx + kx * w, cy + ky * w, cz + kz * w
-            sph, cph = math.sin(b.ph), math.cos(b.ph)
-            sth, cth = math.sin(b.th), math.cos(b.th)
-            sps, cps = math.sin(b.ps), math.cos(b.ps)
-            # R (ZYX, body → world) as scalars; v_body = Rᵀ v, a = R (−c ∘ v_body)
-            r00, r01, r02 = cth * cps, cps * sph * sth - cph * sps, sph * sps + cph * cps * sth
-            r10, r11, r12 = cth * sps, cph * cps + sph * sth * sps, cph * sth * sps - cps * sph
-            r20, r21, r22 = -sth, cth * sph, cph * cth
-            vx, vy, vz = b.vx, b.vy, b.vz
-            fx = -cx * (r00 * vx + r10 * vy + r20 * vz)
-            fy = -cy * (r01 * vx + r11 * vy + r21 * vz)
-            fz = -cz * (r02 * vx + r12 * vy + r22 * vz)
-            d[0] += r00 * fx + r01 * fy + r02 * fz
-            d[1] += r10 * fx + r11 * fy + r12 * fz
-            d[2] += r20 * fx + r21 * fy + r22 * fz
-        out = tuple(d)
-        self.d = out
-        self.estimator.d1 = (out[0], out[1], out[2])
-        return out
+    def _drag_coefficients(self) -> tuple[float, float, float]:
+        """Body drag per unit mass per body axis, (c + K·Σω) / m [1/s]: the linear term c and the
+        rotor-speed term K·Σω (Förster; model doc §1.6), ω from the motors' present thrust.
+        `RigidBody.step` turns them into the drag acceleration R (−coefficients ∘ v_body)."""
+        if self._rotor_drag is None:
+            return self._drag
+        cx, cy, cz = self._drag
+        w = self.motors.rotor_speed_sum()
+        kx, ky, kz = self._rotor_drag
+        return (cx + kx * w, cy + ky * w, cz + kz * w)
