@@ -95,6 +95,41 @@ _HALF = np.full((9, 9), 0.5)
 """0.5 as an array operand (numpy's Python-float scalar path costs more per call at 9×9)."""
 
 
+# The measurement updates' 9-vectors (rows of P, PHᵀ, the state) are lists of Python floats,
+# written out element by element: at this length a comprehension over zip costs about three times
+# its arithmetic (a frame and iterators per call). Each element sees the same operations in the
+# same order, so the results are the same floats.
+
+def _scaled(x: list[float], c: float) -> list[float]:
+    """x·c."""
+    x0, x1, x2, x3, x4, x5, x6, x7, x8 = x
+    return [x0 * c, x1 * c, x2 * c, x3 * c, x4 * c, x5 * c, x6 * c, x7 * c, x8 * c]
+
+
+def _plus_scaled(y: list[float], x: list[float], c: float) -> list[float]:
+    """y + x·c."""
+    y0, y1, y2, y3, y4, y5, y6, y7, y8 = y
+    x0, x1, x2, x3, x4, x5, x6, x7, x8 = x
+    return [y0 + x0 * c, y1 + x1 * c, y2 + x2 * c, y3 + x3 * c, y4 + x4 * c, y5 + x5 * c,
+            y6 + x6 * c, y7 + x7 * c, y8 + x8 * c]
+
+
+def _combination(x: list[float], a: float, y: list[float], b: float) -> list[float]:
+    """x·a + y·b."""
+    x0, x1, x2, x3, x4, x5, x6, x7, x8 = x
+    y0, y1, y2, y3, y4, y5, y6, y7, y8 = y
+    return [x0 * a + y0 * b, x1 * a + y1 * b, x2 * a + y2 * b, x3 * a + y3 * b, x4 * a + y4 * b,
+            x5 * a + y5 * b, x6 * a + y6 * b, x7 * a + y7 * b, x8 * a + y8 * b]
+
+
+def _min_less_squares(d: list[float], v: list[float]) -> float:
+    """min(d − v²) elementwise."""
+    d0, d1, d2, d3, d4, d5, d6, d7, d8 = d
+    v0, v1, v2, v3, v4, v5, v6, v7, v8 = v
+    return min(d0 - v0 * v0, d1 - v1 * v1, d2 - v2 * v2, d3 - v3 * v3, d4 - v4 * v4,
+               d5 - v5 * v5, d6 - v6 * v6, d7 - v7 * v7, d8 - v8 * v8)
+
+
 class KalmanCore:
     """State, covariance and the filter steps. SI units, radians; ``reset`` before use.
 
@@ -132,6 +167,9 @@ class KalmanCore:
         self._BT = self._B.T
         self._BP = np.empty((3, 9))
         self._PBT = np.empty((9, 3))
+        self._V = {n: np.empty((n, 9)) for n in (1, 2)}
+        """The update vectors as the rows of a (n, 9) array, by n."""
+        self._VTV = np.empty((9, 9))
         self.q = [1.0, 0.0, 0.0, 0.0]
         self.R = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
         self.q0 = (1.0, 0.0, 0.0, 0.0)
@@ -260,22 +298,20 @@ class KalmanCore:
 
     def _update1(self, i: int, h: float, error: float, std: float) -> None:
         """`scalar_update` with H = h·e_i. PHᵀ is row i of P times h (P is symmetric)."""
-        ph = [x * h for x in self.P[i].tolist()]
+        ph = _scaled(self.P[i].tolist(), h)
         self._apply_update(ph, ph[i] * h + std * std, error)
 
     def _update2(self, i: int, j: int, hi: float, hj: float, error: float, std: float) -> None:
         """`scalar_update` with H = hi·e_i + hj·e_j."""
         P = self.P
-        ph = [a * hi + b * hj for a, b in zip(P[i].tolist(), P[j].tolist(), strict=True)]
+        ph = _combination(P[i].tolist(), hi, P[j].tolist(), hj)
         self._apply_update(ph, ph[i] * hi + ph[j] * hj + std * std, error)
 
     def _apply_update(self, ph: list[float], s: float, error: float) -> None:
         """State and covariance update from PHᵀ and the innovation variance s (the 9-vectors in
         Python floats, the 9×9 product in numpy: each has the cheaper per-call cost there)."""
-        g = error / s
-        self.S = [a + b * g for a, b in zip(self.S, ph, strict=True)]
-        c = 1.0 / math.sqrt(s)
-        self._subtract_outer([[x * c for x in ph]])
+        self.S = _plus_scaled(self.S, ph, error / s)
+        self._subtract_outer([_scaled(ph, 1.0 / math.sqrt(s))])
 
     def update_position(self, pos: tuple[float, float, float], std: float) -> None:
         """External position [m, world] with σ [m] (FW ``mm_position.c``)."""
@@ -315,33 +351,29 @@ class KalmanCore:
         hz_y = k * r22 * vy / (-zg * zg)
         err_x = dpixel_x * res - k * (vx * r22 / zg - wy)
         err_y = dpixel_y * res - k * (vy * r22 / zg + wx)
-        P = self.P
-        rz, rx, ry = P[Z:PY + 1].tolist()
-        ph = [a * hz_x + b * hv for a, b in zip(rz, rx, strict=True)]
+        rz, rx, ry = self.P[Z:PY + 1].tolist()
+        ph = _combination(rz, hz_x, rx, hv)
         s = ph[Z] * hz_x + ph[PX] * hv + std * std
-        g = err_x / s
-        S = [a + b * g for a, b in zip(S, ph, strict=True)]
-        c = 1.0 / math.sqrt(s)
-        v1 = [x * c for x in ph]
-        diag = [d - x * x for d, x in zip(self._diag.tolist(), v1, strict=True)]
-        if min(diag) < MIN_COVARIANCE:  # the firmware clamps between the two: one at a time
+        S = _plus_scaled(S, ph, err_x / s)
+        v1 = _scaled(ph, 1.0 / math.sqrt(s))
+        if _min_less_squares(self._diag.tolist(), v1) < MIN_COVARIANCE:
+            # the firmware clamps between the two: one at a time
             self.S = S
             self._subtract_outer([v1])
             self._update2(Z, PY, hz_y, hv, err_y, std)
             return
-        a, b = v1[Z], v1[PY]
-        ph = [(p_z - a * u) * hz_y + (p_y - b * u) * hv
-              for p_z, p_y, u in zip(rz, ry, v1, strict=True)]
+        # rows Z and PY after the first update: row − v1·v1[row] (as p − a·u)
+        ph = _combination(_plus_scaled(rz, v1, -v1[Z]), hz_y, _plus_scaled(ry, v1, -v1[PY]), hv)
         s = ph[Z] * hz_y + ph[PY] * hv + std * std
-        g = err_y / s
-        self.S = [a + b * g for a, b in zip(S, ph, strict=True)]
-        c = 1.0 / math.sqrt(s)
-        self._subtract_outer([v1, [x * c for x in ph]])
+        self.S = _plus_scaled(S, ph, err_y / s)
+        self._subtract_outer([v1, _scaled(ph, 1.0 / math.sqrt(s))])
 
     def _subtract_outer(self, vs: list[list[float]]) -> None:
         """P ← P − Σ vvᵀ over the update vectors ``vs``, diagonal clamped to MIN_COVARIANCE."""
-        V = np.array(vs)
-        self.P -= np.dot(V.T, V)  # numpy's Vᵀ·V product is symmetric to the bit
+        V = self._V[len(vs)]
+        V[:] = vs
+        P, VTV = self.P, self._VTV
+        np.subtract(P, np.dot(V.T, V, out=VTV), out=P)  # numpy's Vᵀ·V (BLAS syrk) is symmetric to the bit
         diag = self._diag
         if min(diag.tolist()) < MIN_COVARIANCE:  # an update only shrinks the diagonal
             np.maximum(diag, MIN_COVARIANCE, out=diag)
