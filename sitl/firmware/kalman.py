@@ -95,6 +95,16 @@ _HALF = np.full((9, 9), 0.5)
 """0.5 as an array operand (numpy's Python-float scalar path costs more per call at 9×9)."""
 
 
+def _error_rotation(d0: float, d1: float, d2: float) -> tuple[float, ...]:
+    """The second-order rotation matrix (row-major) of the half attitude error d [rad] that
+    carries the attitude-error covariance along, in the prediction's A and the reset's B."""
+    h00, h11, h22 = d0 * d0 / 2.0, d1 * d1 / 2.0, d2 * d2 / 2.0
+    h01, h02, h12 = d0 * d1 / 2.0, d0 * d2 / 2.0, d1 * d2 / 2.0
+    return (1.0 - h11 - h22, d2 + h01, -d1 + h02,
+            -d2 + h01, 1.0 - h00 - h22, d0 + h12,
+            d1 + h02, -d0 + h12, 1.0 - h00 - h11)
+
+
 # The measurement updates' 9-vectors (rows of P, PHᵀ, the state) are lists of Python floats,
 # written out element by element: at this length a comprehension over zip costs about three times
 # its arithmetic (a frame and iterators per call). Each element sees the same operations in the
@@ -155,7 +165,6 @@ class KalmanCore:
         self._diag = P.reshape(-1)[::10]
         """View of diag(P)."""
         self._rows_att, self._cols_att = P[6:9, :], P[:, 6:9]
-        self._cols_att_T = self._cols_att.T
         self._A = np.eye(9)
         self._A_flat = self._A.reshape(-1)
         self._AT = self._A.T
@@ -165,7 +174,6 @@ class KalmanCore:
         self._B = np.empty((3, 3))
         self._B_flat = self._B.reshape(-1)
         self._BT = self._B.T
-        self._BP = np.empty((3, 9))
         self._PBT = np.empty((9, 3))
         self._V = {n: np.empty((n, 9)) for n in (1, 2)}
         """The update vectors as the rows of a (n, 9) array, by n."""
@@ -230,8 +238,10 @@ class KalmanCore:
         r00, r01, r02 = R[0]
         r10, r11, r12 = R[1]
         r20, r21, r22 = R[2]
-        d0, d1, d2 = gx * dt / 2.0, gy * dt / 2.0, gz * dt / 2.0
+        # each product below is formed once: −a·b is −(a·b) to the bit (IEEE rounding is symmetric)
+        wx, wy, wz = gx * dt, gy * dt, gz * dt
         gdt = g * dt
+        g20, g21, g22 = gdt * r20, gdt * r21, gdt * r22
         # the entries of A listed in _A_VARYING, row by row
         self._A_flat[_A_VARYING] = (
             r00 * dt, r01 * dt, r02 * dt,
@@ -240,12 +250,9 @@ class KalmanCore:
             (py * r12 - pz * r11) * dt, (-px * r12 + pz * r10) * dt, (px * r11 - py * r10) * dt,
             r20 * dt, r21 * dt, r22 * dt,
             (py * r22 - pz * r21) * dt, (-px * r22 + pz * r20) * dt, (px * r21 - py * r20) * dt,
-            gz * dt, -gy * dt, gdt * r22, -gdt * r21,
-            -gz * dt, gx * dt, -gdt * r22, gdt * r20,
-            gy * dt, -gx * dt, gdt * r21, -gdt * r20,
-            1.0 - d1 * d1 / 2.0 - d2 * d2 / 2.0, d2 + d0 * d1 / 2.0, -d1 + d0 * d2 / 2.0,
-            -d2 + d0 * d1 / 2.0, 1.0 - d0 * d0 / 2.0 - d2 * d2 / 2.0, d0 + d1 * d2 / 2.0,
-            d1 + d0 * d2 / 2.0, -d0 + d1 * d2 / 2.0, 1.0 - d0 * d0 / 2.0 - d1 * d1 / 2.0)
+            wz, -wy, g22, -g21,
+            -wz, wx, -g22, g20,
+            wy, -wx, g21, -g20) + _error_rotation(wx / 2.0, wy / 2.0, wz / 2.0)
         P, APAT = self.P, self._APAT
         dot = np.dot
         dot(dot(self._A, P, out=self._AP), self._AT, out=APAT)
@@ -266,7 +273,6 @@ class KalmanCore:
         S[PY] = py + dt * (fy - gz * px + gx * pz - g * r21)
         S[PZ] = pz + dt * (fz + gy * px - gx * py - g * r22)
         # attitude: rotate q by the integrated rate
-        wx, wy, wz = dt * gx, dt * gy, dt * gz
         angle = math.sqrt(wx * wx + wy * wy + wz * wz) + EPS
         ca, sa = math.cos(angle / 2.0), math.sin(angle / 2.0) / angle
         q = self._compose((ca, sa * wx, sa * wy, sa * wz))
@@ -394,14 +400,11 @@ class KalmanCore:
             self.q = [q[0] / n, q[1] / n, q[2] / n, q[3] / n]
             # rotate the attitude-error covariance with the body (second-order, as the firmware):
             # rows 6:9 ← B·rows, columns 6:9 ← columns·Bᵀ, then rows from columns (symmetric to the bit)
-            d0, d1, d2 = v0 / 2.0, v1 / 2.0, v2 / 2.0
-            self._B_flat[:] = (1.0 - d1 * d1 / 2.0 - d2 * d2 / 2.0, d2 + d0 * d1 / 2.0, -d1 + d0 * d2 / 2.0,
-                               -d2 + d0 * d1 / 2.0, 1.0 - d0 * d0 / 2.0 - d2 * d2 / 2.0, d0 + d1 * d2 / 2.0,
-                               d1 + d0 * d2 / 2.0, -d0 + d1 * d2 / 2.0, 1.0 - d0 * d0 / 2.0 - d1 * d1 / 2.0)
-            rows, cols = self._rows_att, self._cols_att
-            rows[...] = np.dot(self._B, rows, out=self._BP)
-            cols[...] = np.dot(cols, self._BT, out=self._PBT)
-            rows[...] = self._cols_att_T
+            self._B_flat[:] = _error_rotation(v0 / 2.0, v1 / 2.0, v2 / 2.0)
+            rows, cols, PBT = self._rows_att, self._cols_att, self._PBT
+            np.dot(self._B, rows, out=rows)  # numpy computes into a temporary: out overlaps rows
+            cols[...] = np.dot(cols, self._BT, out=PBT)
+            rows[...] = PBT.T
         q0, q1, q2, q3 = self.q
         self.R = [[q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3, 2 * q1 * q2 - 2 * q0 * q3, 2 * q1 * q3 + 2 * q0 * q2],
                   [2 * q1 * q2 + 2 * q0 * q3, q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3, 2 * q2 * q3 - 2 * q0 * q1],
