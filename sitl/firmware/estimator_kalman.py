@@ -236,15 +236,15 @@ class KalmanEstimator:
     def _externalize(self) -> None:
         """FW ``kalmanCoreExternalizeState``: world velocity, Euler angles [deg, legacy pitch]."""
         c = self.core
-        S = c.S
+        x, y, z, px, py, pz = c.S[0:6]
         R = c.R
+        (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = R
         q0, q1, q2, q3 = c.q
-        px, py, pz = S[3], S[4], S[5]
-        vx = R[0][0] * px + R[0][1] * py + R[0][2] * pz
-        vy = R[1][0] * px + R[1][1] * py + R[1][2] * pz
-        vz = R[2][0] * px + R[2][1] * py + R[2][2] * pz
-        yaw = math.atan2(2 * (q1 * q2 + q0 * q3), q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3)
-        pitch = math.asin(max(-1.0, min(1.0, -2 * (q1 * q3 - q0 * q2))))
-        roll = math.atan2(2 * (q2 * q3 + q0 * q1), q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3)
-        self._next = (S[0], S[1], S[2], vx, vy, vz, roll * RAD2DEG, -pitch * RAD2DEG, yaw * RAD2DEG,
-                      (q1, q2, q3, q0), (tuple(R[0]), tuple(R[1]), tuple(R[2])))
+        w2, x2, y2, z2 = q0 * q0, q1 * q1, q2 * q2, q3 * q3
+        s = -2 * (q1 * q3 - q0 * q2)
+        s = s if s < 1.0 else 1.0  # max(-1, min(1, s)) as comparisons: NaN → 1 as there
+        pitch = math.asin(s if s > -1.0 else -1.0)
+        self._next = (x, y, z, r00 * px + r01 * py + r02 * pz, r10 * px + r11 * py + r12 * pz,
+                      r20 * px + r21 * py + r22 * pz,
+                      math.atan2(2 * (q2 * q3 + q0 * q1), w2 - x2 - y2 + z2) * RAD2DEG, -pitch * RAD2DEG,
+                      math.atan2(2 * (q1 * q2 + q0 * q3), w2 + x2 - y2 - z2) * RAD2DEG, (q1, q2, q3, q0), R)

@@ -165,6 +165,9 @@ class KalmanCore:
         self._diag = P.reshape(-1)[::10]
         """View of diag(P)."""
         self._rows_att, self._cols_att = P[6:9, :], P[:, 6:9]
+        self._row = list(P)
+        """Views of P's rows (slicing P per update costs as much as reading the row)."""
+        self._rows_flow = P[Z:PY + 1]
         self._A = np.eye(9)
         self._A_flat = self._A.reshape(-1)
         self._AT = self._A.T
@@ -175,11 +178,12 @@ class KalmanCore:
         self._B_flat = self._B.reshape(-1)
         self._BT = self._B.T
         self._PBT = np.empty((9, 3))
-        self._V = {n: np.empty((n, 9)) for n in (1, 2)}
-        """The update vectors as the rows of a (n, 9) array, by n."""
+        self._V = {n: (V, V.T) for n, V in ((n, np.empty((n, 9))) for n in (1, 2))}
+        """The update vectors as the rows of a (n, 9) array V, and Vᵀ (a view of V), by n."""
         self._VTV = np.empty((9, 9))
         self.q = [1.0, 0.0, 0.0, 0.0]
-        self.R = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        self.R = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+        """Rotation matrix of q (rows; immutable, so it is published as it is)."""
         self.q0 = (1.0, 0.0, 0.0, 0.0)
         self.updated = False
         self.reset()
@@ -190,7 +194,7 @@ class KalmanCore:
         self.S = [float(x), float(y), float(z), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         self.q0 = (math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0))
         self.q = list(self.q0)
-        self.R = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]  # as the firmware: R fixed by the first finalize
+        self.R = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))  # as the firmware: R fixed by the first finalize
         self.P[:] = 0.0
         d = (p.std_initial_position_xy ** 2, p.std_initial_position_xy ** 2, p.std_initial_position_z ** 2,
              p.std_initial_velocity ** 2, p.std_initial_velocity ** 2, p.std_initial_velocity ** 2,
@@ -304,13 +308,13 @@ class KalmanCore:
 
     def _update1(self, i: int, h: float, error: float, std: float) -> None:
         """`scalar_update` with H = h·e_i. PHᵀ is row i of P times h (P is symmetric)."""
-        ph = _scaled(self.P[i].tolist(), h)
+        ph = _scaled(self._row[i].tolist(), h)
         self._apply_update(ph, ph[i] * h + std * std, error)
 
     def _update2(self, i: int, j: int, hi: float, hj: float, error: float, std: float) -> None:
         """`scalar_update` with H = hi·e_i + hj·e_j."""
-        P = self.P
-        ph = _combination(P[i].tolist(), hi, P[j].tolist(), hj)
+        row = self._row
+        ph = _combination(row[i].tolist(), hi, row[j].tolist(), hj)
         self._apply_update(ph, ph[i] * hi + ph[j] * hj + std * std, error)
 
     def _apply_update(self, ph: list[float], s: float, error: float) -> None:
@@ -357,7 +361,7 @@ class KalmanCore:
         hz_y = k * r22 * vy / (-zg * zg)
         err_x = dpixel_x * res - k * (vx * r22 / zg - wy)
         err_y = dpixel_y * res - k * (vy * r22 / zg + wx)
-        rz, rx, ry = self.P[Z:PY + 1].tolist()
+        rz, rx, ry = self._rows_flow.tolist()
         ph = _combination(rz, hz_x, rx, hv)
         s = ph[Z] * hz_x + ph[PX] * hv + std * std
         S = _plus_scaled(S, ph, err_x / s)
@@ -376,10 +380,10 @@ class KalmanCore:
 
     def _subtract_outer(self, vs: list[list[float]]) -> None:
         """P ← P − Σ vvᵀ over the update vectors ``vs``, diagonal clamped to MIN_COVARIANCE."""
-        V = self._V[len(vs)]
+        V, VT = self._V[len(vs)]
         V[:] = vs
-        P, VTV = self.P, self._VTV
-        np.subtract(P, np.dot(V.T, V, out=VTV), out=P)  # numpy's Vᵀ·V (BLAS syrk) is symmetric to the bit
+        P = self.P
+        np.subtract(P, np.dot(VT, V, out=self._VTV), out=P)  # Vᵀ·V of one buffer: BLAS syrk, symmetric to the bit
         diag = self._diag
         if min(diag.tolist()) < MIN_COVARIANCE:  # an update only shrinks the diagonal
             np.maximum(diag, MIN_COVARIANCE, out=diag)
@@ -406,9 +410,11 @@ class KalmanCore:
             cols[...] = np.dot(cols, self._BT, out=PBT)
             rows[...] = PBT.T
         q0, q1, q2, q3 = self.q
-        self.R = [[q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3, 2 * q1 * q2 - 2 * q0 * q3, 2 * q1 * q3 + 2 * q0 * q2],
-                  [2 * q1 * q2 + 2 * q0 * q3, q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3, 2 * q2 * q3 - 2 * q0 * q1],
-                  [2 * q1 * q3 - 2 * q0 * q2, 2 * q2 * q3 + 2 * q0 * q1, q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3]]
+        w2, x2, y2, z2 = q0 * q0, q1 * q1, q2 * q2, q3 * q3
+        xy, wz, xz, wy, yz, wx = 2 * q1 * q2, 2 * q0 * q3, 2 * q1 * q3, 2 * q0 * q2, 2 * q2 * q3, 2 * q0 * q1
+        self.R = ((w2 + x2 - y2 - z2, xy - wz, xz + wy),
+                  (xy + wz, w2 - x2 + y2 - z2, yz - wx),
+                  (xz - wy, yz + wx, w2 - x2 - y2 + z2))
         S[6] = S[7] = S[8] = 0.0
         self._bound()
         self.updated = False
