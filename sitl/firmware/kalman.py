@@ -178,8 +178,8 @@ class KalmanCore:
         self._B_flat = self._B.reshape(-1)
         self._BT = self._B.T
         self._PBT = np.empty((9, 3))
-        self._V = {n: (V, V.T) for n, V in ((n, np.empty((n, 9))) for n in (1, 2))}
-        """The update vectors as the rows of a (n, 9) array V, and Vᵀ (a view of V), by n."""
+        self._V = {9 * n: (V.reshape(-1), V, V.T) for n, V in ((n, np.empty((n, 9))) for n in (1, 2))}
+        """n update vectors as the rows of an (n, 9) array V: by 9n, (V flat, V, Vᵀ) (views of one buffer)."""
         self._VTV = np.empty((9, 9))
         self.q = [1.0, 0.0, 0.0, 0.0]
         self.R = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
@@ -321,7 +321,7 @@ class KalmanCore:
         """State and covariance update from PHᵀ and the innovation variance s (the 9-vectors in
         Python floats, the 9×9 product in numpy: each has the cheaper per-call cost there)."""
         self.S = _plus_scaled(self.S, ph, error / s)
-        self._subtract_outer([_scaled(ph, 1.0 / math.sqrt(s))])
+        self._subtract_outer(_scaled(ph, 1.0 / math.sqrt(s)))
 
     def update_position(self, pos: tuple[float, float, float], std: float) -> None:
         """External position [m, world] with σ [m] (FW ``mm_position.c``)."""
@@ -357,8 +357,8 @@ class KalmanCore:
         res = p.flow_resolution
         vx, vy = S[PX], S[PY]  # both from before the first update, as the firmware
         std = std_counts * res
-        hz_x, hv = k * r22 * vx / (-zg * zg), k * r22 / zg
-        hz_y = k * r22 * vy / (-zg * zg)
+        kr, nz2 = k * r22, -zg * zg
+        hz_x, hv, hz_y = kr * vx / nz2, kr / zg, kr * vy / nz2
         err_x = dpixel_x * res - k * (vx * r22 / zg - wy)
         err_y = dpixel_y * res - k * (vy * r22 / zg + wx)
         rz, rx, ry = self._rows_flow.tolist()
@@ -369,19 +369,20 @@ class KalmanCore:
         if _min_less_squares(self._diag.tolist(), v1) < MIN_COVARIANCE:
             # the firmware clamps between the two: one at a time
             self.S = S
-            self._subtract_outer([v1])
+            self._subtract_outer(v1)
             self._update2(Z, PY, hz_y, hv, err_y, std)
             return
         # rows Z and PY after the first update: row − v1·v1[row] (as p − a·u)
         ph = _combination(_plus_scaled(rz, v1, -v1[Z]), hz_y, _plus_scaled(ry, v1, -v1[PY]), hv)
         s = ph[Z] * hz_y + ph[PY] * hv + std * std
         self.S = _plus_scaled(S, ph, err_y / s)
-        self._subtract_outer([v1, _scaled(ph, 1.0 / math.sqrt(s))])
+        self._subtract_outer(v1 + _scaled(ph, 1.0 / math.sqrt(s)))
 
-    def _subtract_outer(self, vs: list[list[float]]) -> None:
-        """P ← P − Σ vvᵀ over the update vectors ``vs``, diagonal clamped to MIN_COVARIANCE."""
-        V, VT = self._V[len(vs)]
-        V[:] = vs
+    def _subtract_outer(self, vs: list[float]) -> None:
+        """P ← P − Σ vvᵀ over the update vectors v (9 each, concatenated in ``vs``), diagonal
+        clamped to MIN_COVARIANCE."""
+        V_flat, V, VT = self._V[len(vs)]
+        V_flat[:] = vs
         P = self.P
         np.subtract(P, np.dot(VT, V, out=self._VTV), out=P)  # Vᵀ·V of one buffer: BLAS syrk, symmetric to the bit
         diag = self._diag
