@@ -56,6 +56,8 @@ class FlowSensor:
         self.params = params
         self._k = params.period_ms / 1000.0 * params.npix / params.thetapix / params.resolution
         """counts per (rad/s) of flow rate over one period."""
+        self._k_scaled = self._k * (1.0 + params.scale_error)
+        """The same with the scale error."""
         self._noise = NormalStream(seed, 2)
         self.delta_x = self.delta_y = 0
         self.motion = 0
@@ -67,7 +69,7 @@ class FlowSensor:
         [m/s], body rates [rad/s], R₃₃ and height [m]."""
         if on_ground or h <= 0.0:
             return 0.0, 0.0
-        k = self._k * (1.0 + self.params.scale_error)
+        k = self._k_scaled
         nx = k * (vbx * r33 / h - wy)
         ny = k * (vby * r33 / h + wx)
         return -ny, -nx
@@ -85,11 +87,14 @@ class FlowSensor:
         if s > 0.0:
             dx += s * self._noise.next()
             dy += s * self._noise.next()
-        self.delta_x = max(-32768, min(32767, round(dx)))
-        self.delta_y = max(-32768, min(32767, round(dy)))
+        # the chip's int16 registers (clamps as comparisons: the rounded counts are ints)
+        cx, cy = round(dx), round(dy)
+        cx = -32768 if cx < -32768 else 32767 if cx > 32767 else cx
+        cy = -32768 if cy < -32768 else 32767 if cy > 32767 else cy
+        self.delta_x, self.delta_y = cx, cy
         self.motion = MOTION_VALID
         lim = p.outlier_limit
-        if abs(self.delta_x) >= lim or abs(self.delta_y) >= lim:
+        if abs(cx) >= lim or abs(cy) >= lim:
             self.outliers = (self.outliers + 1) & 0xFF
             return False
         return True
