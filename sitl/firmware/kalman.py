@@ -177,6 +177,7 @@ class KalmanCore:
         self._B = np.empty((3, 3))
         self._B_flat = self._B.reshape(-1)
         self._BT = self._B.T
+        self._BP = np.empty((3, 9))
         self._PBT = np.empty((9, 3))
         self._V = {9 * n: (V.reshape(-1), V, V.T) for n, V in ((n, np.empty((n, 9))) for n in (1, 2))}
         """n update vectors as the rows of an (n, 9) array V: by 9n, (V flat, V, Vᵀ) (views of one buffer)."""
@@ -407,7 +408,7 @@ class KalmanCore:
             # rows 6:9 ← B·rows, columns 6:9 ← columns·Bᵀ, then rows from columns (symmetric to the bit)
             self._B_flat[:] = _error_rotation(v0 / 2.0, v1 / 2.0, v2 / 2.0)
             rows, cols, PBT = self._rows_att, self._cols_att, self._PBT
-            np.dot(self._B, rows, out=rows)  # numpy computes into a temporary: out overlaps rows
+            rows[...] = np.dot(self._B, rows, out=self._BP)
             cols[...] = np.dot(cols, self._BT, out=PBT)
             rows[...] = PBT.T
         q0, q1, q2, q3 = self.q
