@@ -96,8 +96,8 @@ _HALF = np.full((9, 9), 0.5)
 
 
 def _error_rotation(d0: float, d1: float, d2: float) -> tuple[float, ...]:
-    """The second-order rotation matrix (row-major) of the half attitude error d [rad] that
-    carries the attitude-error covariance along, in the prediction's A and the reset's B."""
+    """Second-order rotation matrix (row-major) for half a rotation vector d [rad]: the
+    attitude-error block of the prediction's A (d = ω·dt/2) and the reset's B (d = δ/2)."""
     h00, h11, h22 = d0 * d0 / 2.0, d1 * d1 / 2.0, d2 * d2 / 2.0
     h01, h02, h12 = d0 * d1 / 2.0, d0 * d2 / 2.0, d1 * d2 / 2.0
     return (1.0 - h11 - h22, d2 + h01, -d1 + h02,
