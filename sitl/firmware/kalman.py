@@ -95,6 +95,51 @@ _HALF = np.full((9, 9), 0.5)
 """0.5 as an array operand (numpy's Python-float scalar path costs more per call at 9×9)."""
 
 
+def _error_rotation(d0: float, d1: float, d2: float) -> tuple[float, ...]:
+    """Second-order rotation matrix (row-major) for half a rotation vector d [rad]: the
+    attitude-error block of the prediction's A (d = ω·dt/2) and the reset's B (d = δ/2)."""
+    h00, h11, h22 = d0 * d0 / 2.0, d1 * d1 / 2.0, d2 * d2 / 2.0
+    h01, h02, h12 = d0 * d1 / 2.0, d0 * d2 / 2.0, d1 * d2 / 2.0
+    return (1.0 - h11 - h22, d2 + h01, -d1 + h02,
+            -d2 + h01, 1.0 - h00 - h22, d0 + h12,
+            d1 + h02, -d0 + h12, 1.0 - h00 - h11)
+
+
+# The measurement updates' 9-vectors (rows of P, PHᵀ, the state) are lists of Python floats,
+# written out element by element: at this length a comprehension over zip costs about three times
+# its arithmetic (a frame and iterators per call). Each element sees the same operations in the
+# same order, so the results are the same floats.
+
+def _scaled(x: list[float], c: float) -> list[float]:
+    """x·c."""
+    x0, x1, x2, x3, x4, x5, x6, x7, x8 = x
+    return [x0 * c, x1 * c, x2 * c, x3 * c, x4 * c, x5 * c, x6 * c, x7 * c, x8 * c]
+
+
+def _plus_scaled(y: list[float], x: list[float], c: float) -> list[float]:
+    """y + x·c."""
+    y0, y1, y2, y3, y4, y5, y6, y7, y8 = y
+    x0, x1, x2, x3, x4, x5, x6, x7, x8 = x
+    return [y0 + x0 * c, y1 + x1 * c, y2 + x2 * c, y3 + x3 * c, y4 + x4 * c, y5 + x5 * c,
+            y6 + x6 * c, y7 + x7 * c, y8 + x8 * c]
+
+
+def _combination(x: list[float], a: float, y: list[float], b: float) -> list[float]:
+    """x·a + y·b."""
+    x0, x1, x2, x3, x4, x5, x6, x7, x8 = x
+    y0, y1, y2, y3, y4, y5, y6, y7, y8 = y
+    return [x0 * a + y0 * b, x1 * a + y1 * b, x2 * a + y2 * b, x3 * a + y3 * b, x4 * a + y4 * b,
+            x5 * a + y5 * b, x6 * a + y6 * b, x7 * a + y7 * b, x8 * a + y8 * b]
+
+
+def _min_less_squares(d: list[float], v: list[float]) -> float:
+    """min(d − v²) elementwise."""
+    d0, d1, d2, d3, d4, d5, d6, d7, d8 = d
+    v0, v1, v2, v3, v4, v5, v6, v7, v8 = v
+    return min(d0 - v0 * v0, d1 - v1 * v1, d2 - v2 * v2, d3 - v3 * v3, d4 - v4 * v4,
+               d5 - v5 * v5, d6 - v6 * v6, d7 - v7 * v7, d8 - v8 * v8)
+
+
 class KalmanCore:
     """State, covariance and the filter steps. SI units, radians; ``reset`` before use.
 
@@ -120,7 +165,9 @@ class KalmanCore:
         self._diag = P.reshape(-1)[::10]
         """View of diag(P)."""
         self._rows_att, self._cols_att = P[6:9, :], P[:, 6:9]
-        self._cols_att_T = self._cols_att.T
+        self._row = list(P)
+        """Views of P's rows (slicing P per update costs as much as reading the row)."""
+        self._rows_flow = P[Z:PY + 1]
         self._A = np.eye(9)
         self._A_flat = self._A.reshape(-1)
         self._AT = self._A.T
@@ -132,8 +179,12 @@ class KalmanCore:
         self._BT = self._B.T
         self._BP = np.empty((3, 9))
         self._PBT = np.empty((9, 3))
+        self._V = {9 * n: (V.reshape(-1), V, V.T) for n, V in ((n, np.empty((n, 9))) for n in (1, 2))}
+        """n update vectors as the rows of an (n, 9) array V: by 9n, (V flat, V, Vᵀ) (views of one buffer)."""
+        self._VTV = np.empty((9, 9))
         self.q = [1.0, 0.0, 0.0, 0.0]
-        self.R = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+        self.R = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+        """Rotation matrix of q (rows; immutable, so it is published as it is)."""
         self.q0 = (1.0, 0.0, 0.0, 0.0)
         self.updated = False
         self.reset()
@@ -144,7 +195,7 @@ class KalmanCore:
         self.S = [float(x), float(y), float(z), 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         self.q0 = (math.cos(yaw / 2.0), 0.0, 0.0, math.sin(yaw / 2.0))
         self.q = list(self.q0)
-        self.R = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]  # as the firmware: R fixed by the first finalize
+        self.R = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))  # as the firmware: R fixed by the first finalize
         self.P[:] = 0.0
         d = (p.std_initial_position_xy ** 2, p.std_initial_position_xy ** 2, p.std_initial_position_z ** 2,
              p.std_initial_velocity ** 2, p.std_initial_velocity ** 2, p.std_initial_velocity ** 2,
@@ -192,8 +243,10 @@ class KalmanCore:
         r00, r01, r02 = R[0]
         r10, r11, r12 = R[1]
         r20, r21, r22 = R[2]
-        d0, d1, d2 = gx * dt / 2.0, gy * dt / 2.0, gz * dt / 2.0
+        # each product below is formed once: −a·b is −(a·b) to the bit (IEEE rounding is symmetric)
+        wx, wy, wz = gx * dt, gy * dt, gz * dt
         gdt = g * dt
+        g20, g21, g22 = gdt * r20, gdt * r21, gdt * r22
         # the entries of A listed in _A_VARYING, row by row
         self._A_flat[_A_VARYING] = (
             r00 * dt, r01 * dt, r02 * dt,
@@ -202,12 +255,9 @@ class KalmanCore:
             (py * r12 - pz * r11) * dt, (-px * r12 + pz * r10) * dt, (px * r11 - py * r10) * dt,
             r20 * dt, r21 * dt, r22 * dt,
             (py * r22 - pz * r21) * dt, (-px * r22 + pz * r20) * dt, (px * r21 - py * r20) * dt,
-            gz * dt, -gy * dt, gdt * r22, -gdt * r21,
-            -gz * dt, gx * dt, -gdt * r22, gdt * r20,
-            gy * dt, -gx * dt, gdt * r21, -gdt * r20,
-            1.0 - d1 * d1 / 2.0 - d2 * d2 / 2.0, d2 + d0 * d1 / 2.0, -d1 + d0 * d2 / 2.0,
-            -d2 + d0 * d1 / 2.0, 1.0 - d0 * d0 / 2.0 - d2 * d2 / 2.0, d0 + d1 * d2 / 2.0,
-            d1 + d0 * d2 / 2.0, -d0 + d1 * d2 / 2.0, 1.0 - d0 * d0 / 2.0 - d1 * d1 / 2.0)
+            wz, -wy, g22, -g21,
+            -wz, wx, -g22, g20,
+            wy, -wx, g21, -g20) + _error_rotation(wx / 2.0, wy / 2.0, wz / 2.0)
         P, APAT = self.P, self._APAT
         dot = np.dot
         dot(dot(self._A, P, out=self._AP), self._AT, out=APAT)
@@ -228,7 +278,6 @@ class KalmanCore:
         S[PY] = py + dt * (fy - gz * px + gx * pz - g * r21)
         S[PZ] = pz + dt * (fz + gy * px - gx * py - g * r22)
         # attitude: rotate q by the integrated rate
-        wx, wy, wz = dt * gx, dt * gy, dt * gz
         angle = math.sqrt(wx * wx + wy * wy + wz * wz) + EPS
         ca, sa = math.cos(angle / 2.0), math.sin(angle / 2.0) / angle
         q = self._compose((ca, sa * wx, sa * wy, sa * wz))
@@ -260,22 +309,20 @@ class KalmanCore:
 
     def _update1(self, i: int, h: float, error: float, std: float) -> None:
         """`scalar_update` with H = h·e_i. PHᵀ is row i of P times h (P is symmetric)."""
-        ph = [x * h for x in self.P[i].tolist()]
+        ph = _scaled(self._row[i].tolist(), h)
         self._apply_update(ph, ph[i] * h + std * std, error)
 
     def _update2(self, i: int, j: int, hi: float, hj: float, error: float, std: float) -> None:
         """`scalar_update` with H = hi·e_i + hj·e_j."""
-        P = self.P
-        ph = [a * hi + b * hj for a, b in zip(P[i].tolist(), P[j].tolist(), strict=True)]
+        row = self._row
+        ph = _combination(row[i].tolist(), hi, row[j].tolist(), hj)
         self._apply_update(ph, ph[i] * hi + ph[j] * hj + std * std, error)
 
     def _apply_update(self, ph: list[float], s: float, error: float) -> None:
         """State and covariance update from PHᵀ and the innovation variance s (the 9-vectors in
         Python floats, the 9×9 product in numpy: each has the cheaper per-call cost there)."""
-        g = error / s
-        self.S = [a + b * g for a, b in zip(self.S, ph, strict=True)]
-        c = 1.0 / math.sqrt(s)
-        self._subtract_outer([[x * c for x in ph]])
+        self.S = _plus_scaled(self.S, ph, error / s)
+        self._subtract_outer(_scaled(ph, 1.0 / math.sqrt(s)))
 
     def update_position(self, pos: tuple[float, float, float], std: float) -> None:
         """External position [m, world] with σ [m] (FW ``mm_position.c``)."""
@@ -311,37 +358,34 @@ class KalmanCore:
         res = p.flow_resolution
         vx, vy = S[PX], S[PY]  # both from before the first update, as the firmware
         std = std_counts * res
-        hz_x, hv = k * r22 * vx / (-zg * zg), k * r22 / zg
-        hz_y = k * r22 * vy / (-zg * zg)
+        kr, nz2 = k * r22, -zg * zg
+        hz_x, hv, hz_y = kr * vx / nz2, kr / zg, kr * vy / nz2
         err_x = dpixel_x * res - k * (vx * r22 / zg - wy)
         err_y = dpixel_y * res - k * (vy * r22 / zg + wx)
-        P = self.P
-        rz, rx, ry = P[Z:PY + 1].tolist()
-        ph = [a * hz_x + b * hv for a, b in zip(rz, rx, strict=True)]
+        rz, rx, ry = self._rows_flow.tolist()
+        ph = _combination(rz, hz_x, rx, hv)
         s = ph[Z] * hz_x + ph[PX] * hv + std * std
-        g = err_x / s
-        S = [a + b * g for a, b in zip(S, ph, strict=True)]
-        c = 1.0 / math.sqrt(s)
-        v1 = [x * c for x in ph]
-        diag = [d - x * x for d, x in zip(self._diag.tolist(), v1, strict=True)]
-        if min(diag) < MIN_COVARIANCE:  # the firmware clamps between the two: one at a time
+        S = _plus_scaled(S, ph, err_x / s)
+        v1 = _scaled(ph, 1.0 / math.sqrt(s))
+        if _min_less_squares(self._diag.tolist(), v1) < MIN_COVARIANCE:
+            # the firmware clamps between the two: one at a time
             self.S = S
-            self._subtract_outer([v1])
+            self._subtract_outer(v1)
             self._update2(Z, PY, hz_y, hv, err_y, std)
             return
-        a, b = v1[Z], v1[PY]
-        ph = [(p_z - a * u) * hz_y + (p_y - b * u) * hv
-              for p_z, p_y, u in zip(rz, ry, v1, strict=True)]
+        # rows Z and PY after the first update: row − v1·v1[row] (as p − a·u)
+        ph = _combination(_plus_scaled(rz, v1, -v1[Z]), hz_y, _plus_scaled(ry, v1, -v1[PY]), hv)
         s = ph[Z] * hz_y + ph[PY] * hv + std * std
-        g = err_y / s
-        self.S = [a + b * g for a, b in zip(S, ph, strict=True)]
-        c = 1.0 / math.sqrt(s)
-        self._subtract_outer([v1, [x * c for x in ph]])
+        self.S = _plus_scaled(S, ph, err_y / s)
+        self._subtract_outer(v1 + _scaled(ph, 1.0 / math.sqrt(s)))
 
-    def _subtract_outer(self, vs: list[list[float]]) -> None:
-        """P ← P − Σ vvᵀ over the update vectors ``vs``, diagonal clamped to MIN_COVARIANCE."""
-        V = np.array(vs)
-        self.P -= np.dot(V.T, V)  # numpy's Vᵀ·V product is symmetric to the bit
+    def _subtract_outer(self, vs: list[float]) -> None:
+        """P ← P − Σ vvᵀ over the update vectors v (9 each, concatenated in ``vs``), diagonal
+        clamped to MIN_COVARIANCE."""
+        V_flat, V, VT = self._V[len(vs)]
+        V_flat[:] = vs
+        P = self.P
+        np.subtract(P, np.dot(VT, V, out=self._VTV), out=P)  # Vᵀ·V of one buffer: BLAS syrk, symmetric to the bit
         diag = self._diag
         if min(diag.tolist()) < MIN_COVARIANCE:  # an update only shrinks the diagonal
             np.maximum(diag, MIN_COVARIANCE, out=diag)
@@ -362,18 +406,17 @@ class KalmanCore:
             self.q = [q[0] / n, q[1] / n, q[2] / n, q[3] / n]
             # rotate the attitude-error covariance with the body (second-order, as the firmware):
             # rows 6:9 ← B·rows, columns 6:9 ← columns·Bᵀ, then rows from columns (symmetric to the bit)
-            d0, d1, d2 = v0 / 2.0, v1 / 2.0, v2 / 2.0
-            self._B_flat[:] = (1.0 - d1 * d1 / 2.0 - d2 * d2 / 2.0, d2 + d0 * d1 / 2.0, -d1 + d0 * d2 / 2.0,
-                               -d2 + d0 * d1 / 2.0, 1.0 - d0 * d0 / 2.0 - d2 * d2 / 2.0, d0 + d1 * d2 / 2.0,
-                               d1 + d0 * d2 / 2.0, -d0 + d1 * d2 / 2.0, 1.0 - d0 * d0 / 2.0 - d1 * d1 / 2.0)
-            rows, cols = self._rows_att, self._cols_att
+            self._B_flat[:] = _error_rotation(v0 / 2.0, v1 / 2.0, v2 / 2.0)
+            rows, cols, PBT = self._rows_att, self._cols_att, self._PBT
             rows[...] = np.dot(self._B, rows, out=self._BP)
-            cols[...] = np.dot(cols, self._BT, out=self._PBT)
-            rows[...] = self._cols_att_T
+            cols[...] = np.dot(cols, self._BT, out=PBT)
+            rows[...] = PBT.T
         q0, q1, q2, q3 = self.q
-        self.R = [[q0 * q0 + q1 * q1 - q2 * q2 - q3 * q3, 2 * q1 * q2 - 2 * q0 * q3, 2 * q1 * q3 + 2 * q0 * q2],
-                  [2 * q1 * q2 + 2 * q0 * q3, q0 * q0 - q1 * q1 + q2 * q2 - q3 * q3, 2 * q2 * q3 - 2 * q0 * q1],
-                  [2 * q1 * q3 - 2 * q0 * q2, 2 * q2 * q3 + 2 * q0 * q1, q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3]]
+        w2, x2, y2, z2 = q0 * q0, q1 * q1, q2 * q2, q3 * q3
+        xy, wz, xz, wy, yz, wx = 2 * q1 * q2, 2 * q0 * q3, 2 * q1 * q3, 2 * q0 * q2, 2 * q2 * q3, 2 * q0 * q1
+        self.R = ((w2 + x2 - y2 - z2, xy - wz, xz + wy),
+                  (xy + wz, w2 - x2 + y2 - z2, yz - wx),
+                  (xz - wy, yz + wx, w2 - x2 - y2 + z2))
         S[6] = S[7] = S[8] = 0.0
         self._bound()
         self.updated = False
