@@ -112,7 +112,8 @@ def _parts():
             ("firmware", Firmware, "tick"),
             ("radio/link", SitlLink, "sleep_until"), ("radio/link", SitlLink, "state"),
             ("radio/link", SitlLink, "health"),
-            ("host FTSMC", HostFtsmc, "step"), ("CSV logging", FlightLogWriter, "write"))
+            ("host FTSMC", HostFtsmc, "step"), ("CSV logging", FlightLogWriter, "write"),
+            ("CSV logging", FlightLogWriter, "write_values"))
 
 
 PART_NAMES = ("physics", "motors", "sensors", "estimator", "firmware", "radio/link", "host FTSMC",

@@ -40,7 +40,14 @@ from cfctl import units
 from cfctl.errors import LinkError
 from cfctl.link.base import LinkHealth, State
 from cfctl.link.commands import CommandLinkMixin, CommandSender
-from cfctl.link.telemetry import TELEMETRY_BLOCKS, LogBlock, check_radio_budget, state_from_log
+from cfctl.link.telemetry import (
+    STATE_VARIABLES,
+    TELEMETRY_BLOCKS,
+    LogBlock,
+    check_radio_budget,
+    state_from_log,
+    state_from_values,
+)
 from sitl.config import SitlConfig
 from sitl.firmware.oot import OotController
 from sitl.firmware.registry import LOG_UINT8, ParamError
@@ -54,21 +61,20 @@ _FETCH = {"uint8_t": "<B", "uint16_t": "<H", "uint32_t": "<I", "int8_t": "<b", "
 
 
 def _block_sampler(log, block: LogBlock, estimator=None, tick=None):
-    """A function returning ``{name: value}`` for ``block``, each value read in its storage type
-    and converted to the block's fetch type, as the firmware's ``logRunBlock`` does.
+    """A function returning the values of ``block`` (a tuple in block order), each read in its
+    storage type and converted to the block's fetch type, as the firmware's ``logRunBlock`` does.
 
     Float variables fetched as float are rounded to float32 in one pack; plain state-estimate
     fields (getters tagged ``estimator_attr``) are read in one go after one estimator refresh.
     """
-    names = [name for name, _ in block.variables]
     fast, slow = [], []
-    for name, t in block.variables:
+    for j, (name, t) in enumerate(block.variables):
         var = log.var(name)
         if var.fmt == "<f" and t == "float":
-            fast.append((name, var.getter))
+            fast.append((j, var.getter))
         else:
-            slow.append((name, var, t))
-    fast_names = [n for n, _ in fast]
+            slow.append((j, var, t))
+    fast_pos = [j for j, _ in fast]
     attrs = [getattr(g, "estimator_attr", None) for _, g in fast]
     bulk = None
     if estimator is not None and fast and all(attrs):
@@ -76,21 +82,43 @@ def _block_sampler(log, block: LogBlock, estimator=None, tick=None):
     getters = [g for _, g in fast]
     fmt = "<" + "f" * len(fast)
     pack, unpack = struct.pack, struct.unpack
+    n = len(block.variables)
 
-    def sample() -> dict[str, float]:
+    def sample() -> tuple[float, ...]:
         if bulk is not None:
             estimator.update(tick())
             raw = bulk(estimator)
         else:
             raw = [float(g()) for g in getters]
-        out = dict(zip(fast_names, unpack(fmt, pack(fmt, *raw)), strict=True))
+        values = unpack(fmt, pack(fmt, *raw))
         if not slow:  # already in block order
-            return out
-        for name, var, t in slow:
-            out[name] = fetch_as(t, var.value())
-        return {n: out[n] for n in names}
+            return values
+        out = [0.0] * n
+        for j, v in zip(fast_pos, values, strict=True):
+            out[j] = v
+        for j, var, t in slow:
+            out[j] = fetch_as(t, var.value())
+        return tuple(out)
 
     return sample
+
+
+def _state_getter(names: list[tuple[str, ...]]):
+    """A function of the blocks' newest values (one tuple per block) returning the values of
+    `STATE_VARIABLES` in order, or None when the blocks do not carry each of them exactly once
+    (then the state is made from `SitlLink.values`)."""
+    where = {}
+    for i, block_names in enumerate(names):
+        for j, name in enumerate(block_names):
+            where.setdefault(name, []).append((i, j))
+    if any(len(where.get(name, ())) != 1 for name in STATE_VARIABLES):
+        return None
+    slots = [where[name][0] for name in STATE_VARIABLES]
+
+    def values(latest: list[tuple]) -> tuple:
+        return tuple([latest[i][j] for i, j in slots])
+
+    return values
 
 
 def fetch_as(type_name: str, value: float) -> float:
@@ -193,17 +221,29 @@ class SitlLink(CommandLinkMixin):
         if self.radio is not None:
             self._cf.uplink = self.radio.up
         self._due = self._first_samples(block_start_ms)
+        self._next_due = min(self._due, default=math.inf)
+        """The earliest of ``_due``: the next firmware time [ms] any block samples."""
         self.block_sample_ms: list[int | None] = [None] * len(blocks)
         """Firmware time [ms] of the newest sample received from each block."""
         fw = self.vehicle.firmware
         self._samplers = [_block_sampler(self.vehicle.log, b, self.vehicle.estimator, lambda: fw.now)
                           for b in blocks]
-        self._pending: deque[tuple[int, int, dict, int]] = deque()
-        self._values: dict[str, float] = {}
+        self._names = [tuple(name for name, _ in b.variables) for b in blocks]
+        self._pending: deque[tuple[int, int, tuple, int]] = deque()
+        self._latest: list[tuple | None] = [None] * len(blocks)
+        """The newest values received from each block (None before the first)."""
+        self._rx_seq = [0] * len(blocks)
+        """``_rx_count`` when each block last arrived (the newest value of a name wins)."""
+        self._first_rx: list[int] = []
+        """Blocks in the order of their first arrival (the key order of `values`)."""
+        self._state_values = _state_getter(self._names)
         self._sample_t_ms: int | None = None
         self._rx_ms: int | None = None
         self._rx_count = 0
         self._state: State | None = None
+        self._latency_ms = float(2 * self.telemetry_latency_ms)
+        if self.radio is not None:
+            self._latency_ms += 2.0 * self.radio.params.latency_ms
         self._closed = False
         self._wall0 = time.monotonic()
         self._sample_due()
@@ -238,10 +278,11 @@ class SitlLink(CommandLinkMixin):
         target = self._t0 + int(math.floor(t_s * 1000.0 + 1e-6))
         v = self.vehicle
         radio = self.radio
+        pending = self._pending
         while v.t_ms < target:
-            nxt = min(min(self._due), target)
-            if self._pending:
-                nxt = min(nxt, self._pending[0][0])
+            nxt = self._next_due if self._next_due < target else target
+            if pending and pending[0][0] < nxt:
+                nxt = pending[0][0]
             if radio is not None:  # commands act at their arrival tick; samples are collected
                 due = radio.up.next_due_ms()  # at the next stop (nothing reads them sooner)
                 if due is not None and due < nxt:
@@ -260,38 +301,52 @@ class SitlLink(CommandLinkMixin):
         radio = self.radio
         if radio is not None:
             self._cf.receive_due(now)
-        for i, b in enumerate(self.blocks):
-            if self._due[i] <= now:
-                vals = self._samplers[i]()
-                if radio is None:
-                    self._pending.append((now + self.telemetry_latency_ms, now, vals, i))
-                else:  # the estimate's own latency, then the radio (which may lose it)
-                    radio.down.send(now + self.telemetry_latency_ms, (i, now, vals))
-                self._due[i] = now + b.period_ms
+        if now >= self._next_due:  # the blocks' timers: nothing to do between their periods
+            latency = self.telemetry_latency_ms
+            due = self._due
+            for i, b in enumerate(self.blocks):
+                if due[i] <= now:
+                    vals = self._samplers[i]()
+                    if radio is not None:  # the estimate's own latency, then the radio (which may lose it)
+                        radio.down.send(now + latency, (i, now, vals))
+                    elif latency or self._pending:
+                        self._pending.append((now + latency, now, vals, i))
+                    else:  # no delay: received at once (as through the queue, in block order)
+                        self._receive(now, i, now, vals)
+                    due[i] = now + b.period_ms
+            self._next_due = min(due)
         if radio is not None:
             for i, t_sample, vals in radio.down.pop_due(now):
-                self._receive(now, t_sample, vals)
-                self.block_sample_ms[i] = t_sample
+                self._receive(now, i, t_sample, vals)
             return
-        while self._pending and self._pending[0][0] <= now:
-            _, t_sample, vals, i = self._pending.popleft()
-            self._receive(now, t_sample, vals)
-            self.block_sample_ms[i] = t_sample
+        pending = self._pending
+        while pending and pending[0][0] <= now:
+            _, t_sample, vals, i = pending.popleft()
+            self._receive(now, i, t_sample, vals)
 
-    def _receive(self, now: int, t_sample: int, vals: dict) -> None:
-        self._values.update(vals)
+    def _receive(self, now: int, i: int, t_sample: int, vals: tuple) -> None:
+        """Block ``i``'s sample taken at ``t_sample`` arrives at ``now``."""
+        if self._latest[i] is None:
+            self._first_rx.append(i)
+        self._latest[i] = vals
+        self.block_sample_ms[i] = t_sample
         self._sample_t_ms = t_sample
         self._rx_ms = now
         self._rx_count += 1
+        self._rx_seq[i] = self._rx_count
         self._state = None
 
     # --- telemetry -----------------------------------------------------------------------------
     def state(self) -> State | None:
         if self._state is None and self._sample_t_ms is not None:
-            try:
-                self._state = state_from_log(self._values, (self._sample_t_ms - self._t0) / 1000.0)
-            except KeyError:
-                return None
+            t_s = (self._sample_t_ms - self._t0) / 1000.0
+            if self._state_values is not None and len(self._first_rx) == len(self.blocks):
+                self._state = state_from_values(t_s, *self._state_values(self._latest))
+            else:
+                try:
+                    self._state = state_from_log(self.values(), t_s)
+                except KeyError:
+                    return None
         return self._state
 
     def truth(self) -> State:
@@ -307,21 +362,24 @@ class SitlLink(CommandLinkMixin):
 
     def values(self) -> dict[str, float]:
         """Newest telemetry values by firmware name (firmware units)."""
-        return dict(self._values)
+        out = dict.fromkeys(n for i in self._first_rx for n in self._names[i])
+        for i in sorted(self._first_rx, key=self._rx_seq.__getitem__):  # the newest last
+            out.update(zip(self._names[i], self._latest[i], strict=True))
+        return out
 
     def health(self) -> LinkHealth:
-        t = self.now()
-        age = float("inf") if self._rx_ms is None else (self.vehicle.t_ms - self._rx_ms) / 1000.0
+        t_ms = self.vehicle.t_ms
+        t = (t_ms - self._t0) / 1000.0
         if self._sample_t_ms is not None:
-            age = (self.vehicle.t_ms - self._sample_t_ms) / 1000.0
-        extra = {"firmware_ms": float(self.vehicle.t_ms)}
-        latency = float(2 * self.telemetry_latency_ms)
+            age = (t_ms - self._sample_t_ms) / 1000.0
+        else:
+            age = float("inf") if self._rx_ms is None else (t_ms - self._rx_ms) / 1000.0
+        extra = {"firmware_ms": float(t_ms)}
         if self.radio is not None:
             extra.update(self.radio.stats())
-            latency += 2.0 * self.radio.params.latency_ms
         return LinkHealth(
             telemetry_age_s=age,
-            latency_ms=latency,
+            latency_ms=self._latency_ms,
             rx_rate_hz=self._rx_count / t if t > 0 else float("nan"),
             tx_rate_hz=self._sender.packets_sent / t if t > 0 else float("nan"),
             extra=extra)

@@ -72,32 +72,46 @@ def check_radio_budget(blocks: tuple[LogBlock, ...] = TELEMETRY_BLOCKS) -> None:
                 "steps from 10 to 2540 ms")
 
 
+STATE_VARIABLES: tuple[str, ...] = (
+    "stateEstimate.x", "stateEstimate.y", "stateEstimate.z",
+    "stateEstimate.vx", "stateEstimate.vy", "stateEstimate.vz",
+    "stateEstimate.roll", "stateEstimate.pitch", "stateEstimate.yaw",
+    "gyro.x", "gyro.y", "gyro.z",
+    "pm.vbat", "supervisor.info", "motor.m1", "motor.m2", "motor.m3", "motor.m4",
+)
+"""The log variables a `State` is made of, in the order `state_from_values` takes them; the
+first twelve are required, the status ones default to NaN / 0 when not logged."""
+
+
 def state_from_log(values: Mapping[str, float], t_s: float) -> State:
-    """Decoded firmware log values (firmware names and units) → `State` in SI.
+    """Decoded firmware log values (firmware names and units) → `State` in SI (`state_from_values`);
+    ``KeyError`` when a required variable is missing."""
+    get = values.get
+    return state_from_values(
+        t_s,
+        values["stateEstimate.x"], values["stateEstimate.y"], values["stateEstimate.z"],
+        values["stateEstimate.vx"], values["stateEstimate.vy"], values["stateEstimate.vz"],
+        values["stateEstimate.roll"], values["stateEstimate.pitch"], values["stateEstimate.yaw"],
+        values["gyro.x"], values["gyro.y"], values["gyro.z"],
+        get("pm.vbat", _NAN), get("supervisor.info", 0),
+        get("motor.m1", 0), get("motor.m2", 0), get("motor.m3", 0), get("motor.m4", 0))
+
+
+def state_from_values(t_s: float, x: float, y: float, z: float, vx: float, vy: float, vz: float,
+                      roll: float, pitch: float, yaw: float, gyro_x: float, gyro_y: float,
+                      gyro_z: float, vbat: float = float("nan"), supervisor_info: int = 0,
+                      m1: int = 0, m2: int = 0, m3: int = 0, m4: int = 0) -> State:
+    """The values of `STATE_VARIABLES` (firmware units, in that order) → `State` in SI.
 
     ``stateEstimate.pitch`` is published with the legacy inverted sign; ``gyro.*`` is a
     right-handed body rate in deg/s.
     """
-    get = values.get
     rad = units.rad
     return State(
-        t_s,
-        float(values["stateEstimate.x"]),
-        float(values["stateEstimate.y"]),
-        float(values["stateEstimate.z"]),
-        float(values["stateEstimate.vx"]),
-        float(values["stateEstimate.vy"]),
-        float(values["stateEstimate.vz"]),
-        rad(values["stateEstimate.roll"]),
-        units.pitch_from_firmware(values["stateEstimate.pitch"]),
-        rad(values["stateEstimate.yaw"]),
-        rad(values["gyro.x"]),
-        rad(values["gyro.y"]),
-        rad(values["gyro.z"]),
-        float(get("pm.vbat", _NAN)),
-        int(get("supervisor.info", 0)),
-        (int(get("motor.m1", 0)), int(get("motor.m2", 0)), int(get("motor.m3", 0)),
-         int(get("motor.m4", 0))),
+        t_s, float(x), float(y), float(z), float(vx), float(vy), float(vz),
+        rad(roll), units.pitch_from_firmware(pitch), rad(yaw),
+        rad(gyro_x), rad(gyro_y), rad(gyro_z),
+        float(vbat), int(supervisor_info), (int(m1), int(m2), int(m3), int(m4)),
     )
 
 
