@@ -234,6 +234,11 @@ class FlightRunner:
         self._fallback_since: float | None = None
         self._stops_sent = 0
         self._health = LinkHealth()
+        spec = mission.spec  # frozen: its limits are read once, not every tick
+        fence = spec.geofence
+        self._fence = (fence.x, fence.y, fence.z) if spec.simulation.model == "cf2" else None
+        """Geofence bounds (x, y, z) as (low, high) [m]; None where it does not apply."""
+        self._tilt_limit = units.rad(spec.max_tilt_deg)
         self._t0 = 0.0
         self._phase = "preflight"
         self._mission_t = 0.0
@@ -284,18 +289,16 @@ class FlightRunner:
             for name in _STATE_FIELDS:
                 if not math.isfinite(getattr(s, name)):  # NaN would pass every comparison below
                     raise SafetyAbort(f"non-finite state: {name} = {getattr(s, name)}")
-        fence = self.mission.spec.geofence
-        if self.mission.spec.simulation.model == "cf2":
-            (xlo, xhi), (ylo, yhi), (zlo, zhi) = fence.x, fence.y, fence.z
+        if self._fence is not None:
+            (xlo, xhi), (ylo, yhi), (zlo, zhi) = self._fence
             if not (xlo <= s.x_m <= xhi and ylo <= s.y_m <= yhi and zlo <= s.z_m <= zhi):
-                for axis, v in (("x", s.x_m), ("y", s.y_m), ("z", s.z_m)):
-                    lo, hi = getattr(fence, axis)
+                for axis, v, (lo, hi) in zip("xyz", (s.x_m, s.y_m, s.z_m), self._fence, strict=True):
                     if not lo <= v <= hi:
                         raise SafetyAbort(f"geofence: {axis} = {v:.3f} m outside [{lo}, {hi}]")
         tilt = tilt_rad(s)
-        self._max_tilt = max(self._max_tilt, tilt)
-        limit = units.rad(self.mission.spec.max_tilt_deg)
-        if tilt > limit:
+        if tilt > self._max_tilt:
+            self._max_tilt = tilt
+        if tilt > self._tilt_limit:
             raise SafetyAbort(f"tilt {units.deg(tilt):.1f}° exceeds max_tilt_deg "
                               f"{self.mission.spec.max_tilt_deg}")
         if s.supervisor_info & (SUP_LOCKED | SUP_CRASHED):

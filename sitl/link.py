@@ -25,6 +25,7 @@ URI's options and ``uri_options`` — any `sitl.config.OPTIONS` name, e.g. ``thr
 
 from __future__ import annotations
 
+import itertools
 import math
 import operator
 import struct
@@ -60,7 +61,7 @@ _FETCH = {"uint8_t": "<B", "uint16_t": "<H", "uint32_t": "<I", "int8_t": "<b", "
           "int32_t": "<i", "float": "<f", "FP16": "<e"}
 
 
-def _block_sampler(log, block: LogBlock, estimator=None, tick=None):
+def _block_sampler(log, block: LogBlock, estimator=None, firmware=None):
     """A function returning the values of ``block`` (a tuple in block order), each read in its
     storage type and converted to the block's fetch type, as the firmware's ``logRunBlock`` does.
 
@@ -86,7 +87,7 @@ def _block_sampler(log, block: LogBlock, estimator=None, tick=None):
 
     def sample() -> tuple[float, ...]:
         if bulk is not None:
-            estimator.update(tick())
+            estimator.update(firmware.now)
             raw = bulk(estimator)
         else:
             raw = [float(g()) for g in getters]
@@ -107,18 +108,17 @@ def _state_getter(names: list[tuple[str, ...]]):
     """A function of the blocks' newest values (one tuple per block) returning the values of
     `STATE_VARIABLES` in order, or None when the blocks do not carry each of them exactly once
     (then the state is made from `SitlLink.values`)."""
-    where = {}
-    for i, block_names in enumerate(names):
-        for j, name in enumerate(block_names):
-            where.setdefault(name, []).append((i, j))
+    where: dict[str, list[int]] = {}
+    for k, name in enumerate(n for block_names in names for n in block_names):
+        where.setdefault(name, []).append(k)
     if any(len(where.get(name, ())) != 1 for name in STATE_VARIABLES):
         return None
-    slots = [where[name][0] for name in STATE_VARIABLES]
-
-    def values(latest: list[tuple]) -> tuple:
-        return tuple([latest[i][j] for i, j in slots])
-
-    return values
+    picks = [where[name][0] for name in STATE_VARIABLES]
+    chain = itertools.chain.from_iterable
+    if picks == list(range(sum(map(len, names)))):  # the blocks carry exactly the state, in order
+        return lambda latest: chain(latest)
+    pick = operator.itemgetter(*picks)
+    return lambda latest: pick(tuple(chain(latest)))
 
 
 def fetch_as(type_name: str, value: float) -> float:
@@ -226,8 +226,7 @@ class SitlLink(CommandLinkMixin):
         self.block_sample_ms: list[int | None] = [None] * len(blocks)
         """Firmware time [ms] of the newest sample received from each block."""
         fw = self.vehicle.firmware
-        self._samplers = [_block_sampler(self.vehicle.log, b, self.vehicle.estimator, lambda: fw.now)
-                          for b in blocks]
+        self._samplers = [_block_sampler(self.vehicle.log, b, self.vehicle.estimator, fw) for b in blocks]
         self._names = [tuple(name for name, _ in b.variables) for b in blocks]
         self._pending: deque[tuple[int, int, tuple, int]] = deque()
         self._latest: list[tuple | None] = [None] * len(blocks)
@@ -374,9 +373,8 @@ class SitlLink(CommandLinkMixin):
             age = (t_ms - self._sample_t_ms) / 1000.0
         else:
             age = float("inf") if self._rx_ms is None else (t_ms - self._rx_ms) / 1000.0
-        extra = {"firmware_ms": float(t_ms)}
-        if self.radio is not None:
-            extra.update(self.radio.stats())
+        extra = ({"firmware_ms": float(t_ms)} if self.radio is None
+                 else {"firmware_ms": float(t_ms), **self.radio.stats()})
         return LinkHealth(
             telemetry_age_s=age,
             latency_ms=self._latency_ms,

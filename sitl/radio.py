@@ -239,8 +239,7 @@ class Radio:
 
     def stats(self) -> dict[str, float]:
         """Counters for link health and the flight's metadata."""
-        out: dict[str, float] = {}
-        for name, ch in (("up", self.up), ("down", self.down)):
-            out.update({f"radio_{name}_sent": ch.sent, f"radio_{name}_lost": ch.lost,
-                        f"radio_{name}_dropped": ch.dropped})
-        return out
+        up, down = self.up, self.down  # asked every control tick (`SitlLink.health`): one literal
+        return {"radio_up_sent": up.sent, "radio_up_lost": up.lost, "radio_up_dropped": up.dropped,
+                "radio_down_sent": down.sent, "radio_down_lost": down.lost,
+                "radio_down_dropped": down.dropped}
