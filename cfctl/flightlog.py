@@ -208,7 +208,7 @@ class FlightLogWriter:
         The same text as `write` with the same values, without a dict per row: the cells are
         joined in one pass (``str`` of a float is its exact ``repr``). A row the single pass
         cannot render exactly — a NaN, a cell type other than float, int or str, a text cell
-        with a comma, a quote or a control character — goes through `write` instead.
+        the csv module would quote (comma, quote, CR, LF, NUL) — goes through `write` instead.
         """
         if len(cells) != len(self.columns):
             raise ValueError(f"{len(cells)} cells for {len(self.columns)} columns")
@@ -220,8 +220,8 @@ class FlightLogWriter:
                 if type(v) is float and v == v:
                     cells[i] = round(v, TIME_DECIMALS)
             text = ",".join(map(str, cells))
-            if ("nan" in text or '"' in text or text.count(",") != len(cells) - 1
-                    or not text.isprintable()):
+            if ("nan" in text or text.count(",") != len(cells) - 1 or '"' in text or "\r" in text
+                    or "\n" in text or "\0" in text):
                 text = None
         if text is None:
             self.write({c: v for c, v in zip(self.columns, cells, strict=True)})
