@@ -112,8 +112,7 @@ def _parts():
             ("firmware", Firmware, "tick"),
             ("radio/link", SitlLink, "sleep_until"), ("radio/link", SitlLink, "state"),
             ("radio/link", SitlLink, "health"),
-            ("host FTSMC", HostFtsmc, "step"), ("CSV logging", FlightLogWriter, "write"),
-            ("CSV logging", FlightLogWriter, "write_values"))
+            ("host FTSMC", HostFtsmc, "step"), ("CSV logging", FlightLogWriter, "write"))
 
 
 PART_NAMES = ("physics", "motors", "sensors", "estimator", "firmware", "radio/link", "host FTSMC",

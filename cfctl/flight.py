@@ -26,7 +26,6 @@ commander is flying goes on to its end, since the HL commander feeds the command
 from __future__ import annotations
 
 import math
-import operator
 import signal
 import threading
 import time
@@ -38,7 +37,7 @@ from pathlib import Path
 from cfctl import units
 from cfctl.control.types import Measurement, Reference
 from cfctl.errors import CfctlError, InputError, LinkError, SafetyAbort
-from cfctl.flightlog import CORE_COLUMNS, TRUTH_COLUMNS, FlightLogWriter, truth_row
+from cfctl.flightlog import TRUTH_COLUMNS, FlightLogWriter, truth_row
 from cfctl.link.base import (
     SUP_CAN_FLY,
     SUP_CRASHED,
@@ -61,10 +60,6 @@ CONTROLLER_IDS = {"pid": 1, "ftsmc": 6}
 _STATE_FIELDS = ("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "roll_rad", "pitch_rad",
                  "yaw_rad", "wx_radps", "wy_radps", "wz_radps")
 """The `State` fields that must be finite to fly."""
-
-_NO_REF = ("",) * 7
-_NO_CMD = ("",) * 4
-"""Empty reference and command cells (take-off, landing, onboard mode)."""
 
 
 class Mode(str, Enum):
@@ -256,12 +251,6 @@ class FlightRunner:
         if hasattr(link, "sitl_options"):  # the simulated vehicle: its profile and every option
             meta["sitl"] = link.sitl_options()
         self.log = FlightLogWriter(log_path, extra_columns=diag_cols, meta=meta)
-        n_diag = len(self.log.columns) - len(CORE_COLUMNS) - (len(TRUTH_COLUMNS) if self._truth else 0)
-        self._diag_keys = self.log.columns[len(CORE_COLUMNS):len(CORE_COLUMNS) + n_diag]
-        """The diagnostic columns, in log order (a class's keys less any core column)."""
-        self._no_diag = ("",) * n_diag
-        keys = self._diag_keys
-        self._diag_cells = operator.itemgetter(*keys) if n_diag > 1 else (lambda d: (d[keys[0]],))
 
     # --- helpers ------------------------------------------------------------------------------
 
@@ -324,45 +313,30 @@ class FlightRunner:
             self._low_batt_since = t
         return t - self._low_batt_since >= self.options.low_battery_hold_s
 
-    def _write_row(self, t: float, s: State, ref: Reference | None, cmd: AttitudeCommand | None,
-                   diag: dict[str, float] | None) -> None:
-        """Log one tick: the cells in the log's column order, no dict per row (every tick)."""
+    def _row(self, t: float, s: State, ref: Reference | None, cmd: AttitudeCommand | None,
+             diag: dict[str, float] | None) -> dict[str, object]:
         h = self._health
-        cells = [t, self._phase, s.x_m, s.y_m, s.z_m, s.vx_mps, s.vy_mps, s.vz_mps,
-                 s.roll_rad, s.pitch_rad, s.yaw_rad, s.wx_radps, s.wy_radps, s.wz_radps]
-        if ref is None:
-            cells += _NO_REF
-        else:
-            p, v = ref.p, ref.v
-            cells += (p[0], p[1], p[2], v[0], v[1], v[2], ref.yaw)
-        if cmd is None:
-            cells += _NO_CMD
-        else:
-            cells += (cmd.roll_rad, cmd.pitch_rad, cmd.yawrate_radps, cmd.thrust_n)
-        m = s.motor_cmd
-        cells += (s.vbat_v, s.supervisor_info, m[0], m[1], m[2], m[3],
-                  h.telemetry_age_s, h.latency_ms, h.rx_rate_hz, h.tx_rate_hz)
-        if not diag:
-            cells += self._no_diag
-        elif len(diag) == len(self._diag_keys):  # the class's fixed keys (checked by the getter)
-            try:
-                cells += self._diag_cells(diag)
-            except KeyError:
-                self.log.write(self._row(cells, diag))
-                return
-        else:
-            self.log.write(self._row(cells, diag))
-            return
-        if self._truth is not None:
-            u = self._truth()
-            cells += (u.x_m, u.y_m, u.z_m, u.vx_mps, u.vy_mps, u.vz_mps, u.roll_rad, u.pitch_rad,
-                      u.yaw_rad)
-        self.log.write_values(cells)
-
-    def _row(self, core_cells: list[object], diag: dict[str, float]) -> dict[str, object]:
-        """The row as a mapping, for diagnostics whose keys are not the class's columns."""
-        row: dict[str, object] = dict(zip(CORE_COLUMNS, core_cells, strict=True))
-        row.update(diag)
+        row: dict[str, object] = {
+            "t_s": t, "phase": self._phase,
+            "x_m": s.x_m, "y_m": s.y_m, "z_m": s.z_m,
+            "vx_mps": s.vx_mps, "vy_mps": s.vy_mps, "vz_mps": s.vz_mps,
+            "roll_rad": s.roll_rad, "pitch_rad": s.pitch_rad, "yaw_rad": s.yaw_rad,
+            "wx_radps": s.wx_radps, "wy_radps": s.wy_radps, "wz_radps": s.wz_radps,
+            "vbat_v": s.vbat_v, "supervisor_info": s.supervisor_info,
+            "m1_cmd": s.motor_cmd[0], "m2_cmd": s.motor_cmd[1],
+            "m3_cmd": s.motor_cmd[2], "m4_cmd": s.motor_cmd[3],
+            "telemetry_age_s": h.telemetry_age_s, "latency_ms": h.latency_ms,
+            "rx_rate_hz": h.rx_rate_hz, "tx_rate_hz": h.tx_rate_hz,
+        }
+        if ref is not None:
+            row.update({"x_ref_m": ref.p[0], "y_ref_m": ref.p[1], "z_ref_m": ref.p[2],
+                        "vx_ref_mps": ref.v[0], "vy_ref_mps": ref.v[1], "vz_ref_mps": ref.v[2],
+                        "yaw_ref_rad": ref.yaw})
+        if cmd is not None:
+            row.update({"cmd_roll_rad": cmd.roll_rad, "cmd_pitch_rad": cmd.pitch_rad,
+                        "cmd_yawrate_radps": cmd.yawrate_radps, "cmd_thrust_n": cmd.thrust_n})
+        if diag:
+            row.update(diag)
         if self._truth is not None:
             row.update(truth_row(self._truth()))
         return row
@@ -452,7 +426,7 @@ class FlightRunner:
         for t in self._tick_times(t_start, duration):
             s = self._fresh_state()
             self._check_safety(s)
-            self._write_row(t, s, ref_target, None, None)
+            self.log.write(self._row(t, s, ref_target, None, None))
             self._publish(t, s, ref_target, self._mission_t)
 
     def _fly_mission(self) -> str:
@@ -483,7 +457,7 @@ class FlightRunner:
                 self.link.send_full_state(FullStateSetpoint(
                     *ref.p, *ref.v, *ref.a, yaw_rad=ref.yaw, yawrate_radps=ref.yaw_rate))
             first = False
-            self._write_row(t, s, ref, cmd, diag)
+            self.log.write(self._row(t, s, ref, cmd, diag))
             self._publish(t, s, ref, tau)
             if self._battery_low(s, t):
                 return f"battery below {self.options.low_battery_v} V for {self.options.low_battery_hold_s} s"

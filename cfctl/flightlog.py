@@ -110,9 +110,6 @@ def _cell(v: object) -> object:
 _NEEDS_QUOTING = re.compile(r'[,"\r\n\0]').search
 """Characters for which the csv module (excel dialect) quotes or rejects a cell."""
 
-_PLAIN_CELL_TYPES = frozenset((float, int, str))
-"""Cell types `FlightLogWriter.write_values` joins directly (bool, numpy scalars go through `write`)."""
-
 SIDECAR_RESERVE_BYTES = 16384
 """Room the first sidecar reserves (a YAML comment) so the final one fits even on a full disk."""
 
@@ -151,7 +148,6 @@ class FlightLogWriter:
         self._index = {c: i for i, c in enumerate(self.columns)}
         self._blank = [""] * len(self.columns)
         self._time_cells = tuple((c, self._index[c]) for c in TIME_COLUMNS if c in self._index)
-        self._time_index = tuple(i for _, i in self._time_cells)
         self.closed = False
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -200,33 +196,6 @@ class FlightLogWriter:
             if isinstance(v, (float, np.floating)) and v == v:
                 out[i] = repr(round(float(v), TIME_DECIMALS))
         self._append(",".join(out) + "\r\n" if plain else self._csv_line(out))
-        self.rows += 1
-
-    def write_values(self, cells: Sequence[object]) -> None:
-        """Append one row given as one cell per column, in ``columns`` order ("" = empty cell).
-
-        The same text as `write` with the same values, without a dict per row: the cells are
-        joined in one pass (``str`` of a float is its exact ``repr``). A row the single pass
-        cannot render exactly — a NaN, a cell type other than float, int or str, a text cell
-        the csv module would quote (comma, quote, CR, LF, NUL) — goes through `write` instead.
-        """
-        if len(cells) != len(self.columns):
-            raise ValueError(f"{len(cells)} cells for {len(self.columns)} columns")
-        text = None
-        if _PLAIN_CELL_TYPES.issuperset(map(type, cells)):
-            cells = list(cells)
-            for i in self._time_index:
-                v = cells[i]
-                if type(v) is float and v == v:
-                    cells[i] = round(v, TIME_DECIMALS)
-            text = ",".join(map(str, cells))
-            if ("nan" in text or text.count(",") != len(cells) - 1 or '"' in text or "\r" in text
-                    or "\n" in text or "\0" in text):
-                text = None
-        if text is None:
-            self.write({c: v for c, v in zip(self.columns, cells, strict=True)})
-            return
-        self._append(text + "\r\n")
         self.rows += 1
 
     def _csv_line(self, cells: Sequence[object]) -> str:

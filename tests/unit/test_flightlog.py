@@ -74,29 +74,3 @@ def test_sidecar_records_the_installed_cflib_version(tmp_path):
     log.close("completed")
     versions = yaml.safe_load(meta_path_for(tmp_path / "f.csv").read_text())["versions"]
     assert versions["cflib"] == version("cflib") != "unknown"
-
-
-def test_cells_in_column_order_are_written_as_the_same_mapping_would_be(tmp_path):
-    import numpy as np
-
-    nan, inf = float("nan"), float("inf")
-    rows = [
-        {"t_s": 0.29000000000000004, "phase": "mission", "x_m": 0.1 + 0.2, "y_m": -0.0,
-         "supervisor_info": 14, "s1x": 1e-300},
-        {"t_s": 0.3, "phase": "mission", "x_m": nan, "z_m": inf, "s1x": -inf},
-        {"t_s": nan, "phase": "a,b", "x_m": 1.0},
-        {"t_s": 0.1, "phase": 'say "hi"', "m1_cmd": True},
-        {"t_s": np.float64(0.30000000000000004), "phase": "line\nbreak", "x_m": np.float32(0.1)},
-        {"t_s": 1, "phase": "nan", "y_m": None, "s1x": np.int64(3)},
-        {"t_s": 2.0000001, "phase": "landing\t", "vbat_v": 4.163946628570557},
-    ]
-    by_map, by_cells = FlightLogWriter(tmp_path / "a.csv", ["s1x"]), FlightLogWriter(tmp_path / "b.csv", ["s1x"])
-    for row in rows:
-        by_map.write(row)
-        by_cells.write_values([row.get(c, "") for c in by_cells.columns])
-    by_map.close("completed")
-    by_cells.close("completed")
-    assert (tmp_path / "a.csv").read_bytes() == (tmp_path / "b.csv").read_bytes()
-    assert by_cells.rows == len(rows)
-    with pytest.raises(ValueError):
-        by_cells.write_values([0.0])
