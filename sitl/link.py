@@ -283,8 +283,8 @@ class SitlLink(CommandLinkMixin):
             if pending and pending[0][0] < nxt:
                 nxt = pending[0][0]
             if radio is not None:  # commands act at their arrival tick; samples are collected
-                due = radio.up.next_due_ms()  # at the next stop (nothing reads them sooner)
-                if due is not None and due < nxt:
+                due = radio.up.next_due  # at the next stop (nothing reads them sooner)
+                if due < nxt:
                     nxt = max(math.ceil(due), v.t_ms + 1)
             if nxt > v.t_ms:
                 v.step(nxt - v.t_ms)
@@ -298,7 +298,7 @@ class SitlLink(CommandLinkMixin):
     def _sample_due(self) -> None:
         now = self.vehicle.t_ms
         radio = self.radio
-        if radio is not None:
+        if radio is not None and radio.up.next_due <= now:
             self._cf.receive_due(now)
         if now >= self._next_due:  # the blocks' timers: nothing to do between their periods
             latency = self.telemetry_latency_ms
@@ -315,8 +315,9 @@ class SitlLink(CommandLinkMixin):
                     due[i] = now + b.period_ms
             self._next_due = min(due)
         if radio is not None:
-            for i, t_sample, vals in radio.down.pop_due(now):
-                self._receive(now, i, t_sample, vals)
+            if radio.down.next_due <= now:
+                for i, t_sample, vals in radio.down.pop_due(now):
+                    self._receive(now, i, t_sample, vals)
             return
         pending = self._pending
         while pending and pending[0][0] <= now:

@@ -129,7 +129,7 @@ class RadioChannel:
 
     __slots__ = ("_rng", "_lat", "_jit", "_loss", "_p_enter", "_p_stay", "_bad", "_service_ms",
                  "_free_ms", "_waiting", "_limit", "_queue", "_last_due", "_retry_ms", "sent",
-                 "lost", "dropped", "delivered", "retries")
+                 "lost", "dropped", "delivered", "retries", "next_due")
 
     def __init__(self, params: RadioParams, stream: str, seed: int = 0, queue_limit: float | None = None) -> None:
         params.check()
@@ -153,6 +153,9 @@ class RadioChannel:
         self._last_due = -math.inf
         self._retry_ms = (self._service_ms or 1000.0 / RATE_PACKETS_PER_S["2M"]) if params.retry else 0.0
         self.sent = self.lost = self.dropped = self.delivered = self.retries = 0
+        self.next_due = math.inf
+        """Delivery time of the next packet in flight [ms], inf when none is (read every tick:
+        an attribute, where `next_due_ms` is a call)."""
 
     def send(self, t_ms: float, item: object) -> bool:
         """Offer ``item`` at firmware time ``t_ms``; False when it is dropped or lost."""
@@ -180,6 +183,8 @@ class RadioChannel:
         if due < self._last_due:
             due = self._last_due
         self._last_due = due
+        if not self._queue:
+            self.next_due = due
         self._queue.append((due, item))
         return True
 
@@ -216,6 +221,7 @@ class RadioChannel:
         out = []
         while q and q[0][0] <= t_ms:
             out.append(q.popleft()[1])
+        self.next_due = q[0][0] if q else math.inf
         self.delivered += len(out)
         return out
 

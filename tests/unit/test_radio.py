@@ -169,3 +169,18 @@ def test_uplink_over_budget_waits_instead_of_dropping():
     got = r.up.pop_due(1e9)
     assert got == list(range(1000)) and r.up.dropped == 0
     assert r.up._free_ms == pytest.approx(1000 * 1000.0 / RATE_PACKETS_PER_S["250K"])
+
+
+def test_next_due_attribute_follows_the_queue():
+    """``next_due`` (read every tick) is the queue head's delivery time, inf when empty."""
+    import random
+
+    rng = random.Random(1)
+    ch = RadioChannel(RadioParams(latency_ms=4.0, jitter_ms=3.0, loss=0.2, rate="1M", tx_queue=3), "down", 5)
+    for t in range(2000):
+        if rng.random() < 0.7:
+            ch.send(t, t)
+        if rng.random() < 0.5:
+            ch.pop_due(t - rng.randrange(3))
+        head = ch.next_due_ms()
+        assert ch.next_due == (math.inf if head is None else head)
