@@ -25,6 +25,8 @@ commander is flying goes on to its end, since the HL commander feeds the command
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
 import signal
 import threading
@@ -502,7 +504,7 @@ class FlightRunner:
 
     def run(self) -> FlightResult:
         """Fly the mission; SIGINT, SIGTERM and SIGHUP end it with the safe stop (main thread)."""
-        with _SignalsAsExceptions() as signals:
+        with _SignalsAsExceptions() as signals, _collector_skips_objects_alive_at_start():
             return self._run(signals)
 
     def _run(self, signals: _SignalsAsExceptions) -> FlightResult:
@@ -571,6 +573,23 @@ class FlightRunner:
             self.log.close(Outcome.ERROR.value, reason=reason, stop_setpoints_sent=self._stops_sent)
         except CfctlError:
             pass
+
+
+@contextlib.contextmanager
+def _collector_skips_objects_alive_at_start():
+    """For the flight, the objects that exist when it starts (modules, the link and its
+    vehicle, the mission) are left out of the cyclic garbage collector's generations
+    (`gc.freeze`): a full collection during the flight then traverses only what the flight
+    created. They are handed back when it ends. Left alone when the process froze objects
+    itself."""
+    if gc.get_freeze_count():
+        yield
+        return
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 def _health_dict(link: Link) -> dict[str, float]:
