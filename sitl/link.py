@@ -180,7 +180,10 @@ class _Loopback:
 
     def deliver(self) -> None:
         """Hand queued firmware replies to the registered port callbacks."""
-        for header, payload in self._vehicle.router.drain():
+        router = self._vehicle.router
+        if not router.tx:  # the common case (after every command and every stop): nothing to hand
+            return
+        for header, payload in router.drain():
             pk = CRTPPacket(header, payload)
             for cb in list(self._callbacks.get(pk.port, ())):
                 cb(pk)
@@ -240,9 +243,6 @@ class SitlLink(CommandLinkMixin):
         self._rx_ms: int | None = None
         self._rx_count = 0
         self._state: State | None = None
-        self._latency_ms = float(2 * self.telemetry_latency_ms)
-        if self.radio is not None:
-            self._latency_ms += 2.0 * self.radio.params.latency_ms
         self._closed = False
         self._wall0 = time.monotonic()
         self._sample_due()
@@ -374,11 +374,15 @@ class SitlLink(CommandLinkMixin):
             age = (t_ms - self._sample_t_ms) / 1000.0
         else:
             age = float("inf") if self._rx_ms is None else (t_ms - self._rx_ms) / 1000.0
-        extra = ({"firmware_ms": float(t_ms)} if self.radio is None
-                 else {"firmware_ms": float(t_ms), **self.radio.stats()})
+        latency = float(2 * self.telemetry_latency_ms)
+        if self.radio is None:
+            extra = {"firmware_ms": float(t_ms)}
+        else:
+            extra = {"firmware_ms": float(t_ms), **self.radio.stats()}
+            latency += 2.0 * self.radio.params.latency_ms
         return LinkHealth(
             telemetry_age_s=age,
-            latency_ms=self._latency_ms,
+            latency_ms=latency,
             rx_rate_hz=self._rx_count / t if t > 0 else float("nan"),
             tx_rate_hz=self._sender.packets_sent / t if t > 0 else float("nan"),
             extra=extra)

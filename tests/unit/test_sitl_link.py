@@ -73,3 +73,20 @@ def test_keyword_options_reach_the_vehicle_config():
     assert link.config.model.thrust_mode is ThrustMode.MATCHED
     link = SitlLink("sitl://?profile=ideal", thrust_map=ThrustMode.IDEAL)
     assert link.config.model.thrust_mode is ThrustMode.IDEAL
+
+
+def test_a_name_in_two_blocks_takes_the_newest_arrival():
+    """Blocks are kept apart (one tuple each); `values` and `state` still see, per name, the
+    block that arrived last, as one dict updated on every arrival would."""
+    from cfctl.link.telemetry import TELEMETRY_BLOCKS, LogBlock
+
+    pose, attitude, _ = TELEMETRY_BLOCKS
+    blocks = (pose, attitude, LogBlock("vbat_f", 10, (("pm.vbat", "float"),)),
+              LogBlock("vbat_half", 20, (("pm.vbat", "FP16"), ("supervisor.info", "uint16_t"))))
+    link = SitlLink("sitl://?profile=ideal", blocks=blocks)
+    for k in range(1, 12):
+        link.sleep_until(0.01 * k)
+        raw = link.vehicle.log.var("pm.vbat").value()
+        newest = fetch_as("FP16" if k % 2 == 0 else "float", raw)  # same tick: the later block
+        assert link.values()["pm.vbat"] == newest and link.state().vbat_v == newest
+        assert list(link.values())[:6] == [n for n, _ in pose.variables]  # first arrival order
