@@ -7,7 +7,9 @@ Lock-step and deterministic for a seed: ``now()`` is firmware time since the lin
 emulated firmware's CRTP router. Telemetry is the firmware log registry sampled for every block
 of `cfctl.link.telemetry.TELEMETRY_BLOCKS` at its period in firmware time, converted to the
 block's requested log type, optionally delayed, and turned into a `State` by the same
-`state_from_log` a radio flight uses.
+conversion a radio flight uses (`state_from_values`, behind `state_from_log`). Each block's
+newest sample is kept as it came (a tuple in block order) and the next sample time is kept
+rather than searched for, so a stop between two sample times costs a comparison.
 
 With a radio (`SitlConfig.radio`, options ``radio_*``) command packets cross `sitl.radio.Radio`'s
 uplink before the firmware's router sees them and every log sample crosses its downlink, and
