@@ -118,7 +118,7 @@ def _state_getter(names: list[tuple[str, ...]]):
     picks = [where[name][0] for name in STATE_VARIABLES]
     chain = itertools.chain.from_iterable
     if picks == list(range(sum(map(len, names)))):  # the blocks carry exactly the state, in order
-        return lambda latest: chain(latest)
+        return lambda latest: tuple(chain(latest))
     pick = operator.itemgetter(*picks)
     return lambda latest: pick(tuple(chain(latest)))
 
@@ -240,7 +240,9 @@ class SitlLink(CommandLinkMixin):
         """``_rx_count`` when each block last arrived (the newest value of a name wins)."""
         self._first_rx: list[int] = []
         """Blocks in the order of their first arrival (the key order of `values`)."""
-        self._state_values = _state_getter(self._names)
+        self._state_values = None
+        """The `STATE_VARIABLES` from the newest block values, once every block has arrived
+        (None before, or when the blocks do not carry each exactly once)."""
         self._sample_t_ms: int | None = None
         self._rx_ms: int | None = None
         self._rx_count = 0
@@ -330,6 +332,8 @@ class SitlLink(CommandLinkMixin):
         """Block ``i``'s sample taken at ``t_sample`` arrives at ``now``."""
         if self._latest[i] is None:
             self._first_rx.append(i)
+            if len(self._first_rx) == len(self.blocks):
+                self._state_values = _state_getter(self._names)
         self._latest[i] = vals
         self.block_sample_ms[i] = t_sample
         self._sample_t_ms = t_sample
@@ -342,7 +346,7 @@ class SitlLink(CommandLinkMixin):
     def state(self) -> State | None:
         if self._state is None and self._sample_t_ms is not None:
             t_s = (self._sample_t_ms - self._t0) / 1000.0
-            if self._state_values is not None and len(self._first_rx) == len(self.blocks):
+            if self._state_values is not None:
                 self._state = state_from_values(t_s, *self._state_values(self._latest))
             else:
                 try:
