@@ -169,7 +169,8 @@ class _Loopback:
         if self.uplink is not None:
             t = self._vehicle.t_ms
             self.uplink.send(t, (pk.header, bytes(pk.data)))
-            self.receive_due(t)
+            if self.uplink.next_due <= t:  # something has arrived already (e.g. no delay drawn)
+                self.receive_due(t)
         else:
             self._vehicle.router.receive(pk.header, bytes(pk.data))
         self.deliver()
