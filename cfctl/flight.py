@@ -25,6 +25,8 @@ commander is flying goes on to its end, since the HL commander feeds the command
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
 import signal
 import threading
@@ -55,6 +57,11 @@ from cfctl.mission import Mission
 
 CONTROLLER_IDS = {"pid": 1, "ftsmc": 6}
 """``stabilizer.controller`` values: the stock PID, and the out-of-tree slot the FTSMC app fills."""
+
+
+_STATE_FIELDS = ("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "roll_rad", "pitch_rad",
+                 "yaw_rad", "wx_radps", "wy_radps", "wz_radps")
+"""The `State` fields that must be finite to fly."""
 
 
 class Mode(str, Enum):
@@ -224,6 +231,11 @@ class FlightRunner:
         self._fallback_since: float | None = None
         self._stops_sent = 0
         self._health = LinkHealth()
+        spec = mission.spec  # frozen: its limits are read once, not every tick
+        fence = spec.geofence
+        self._fence = (fence.x, fence.y, fence.z) if spec.simulation.model == "cf2" else None
+        """Geofence bounds (x, y, z) as (low, high) [m]; None where it does not apply."""
+        self._tilt_limit = units.rad(spec.max_tilt_deg)
         self._t0 = 0.0
         self._phase = "preflight"
         self._mission_t = 0.0
@@ -261,20 +273,23 @@ class FlightRunner:
         return s
 
     def _check_safety(self, s: State) -> None:
-        for name in ("x_m", "y_m", "z_m", "vx_mps", "vy_mps", "vz_mps", "roll_rad", "pitch_rad",
-                     "yaw_rad", "wx_radps", "wy_radps", "wz_radps"):
-            if not math.isfinite(getattr(s, name)):  # NaN would pass every comparison below
-                raise SafetyAbort(f"non-finite state: {name} = {getattr(s, name)}")
-        fence = self.mission.spec.geofence
-        if self.mission.spec.simulation.model == "cf2":
-            for axis, v in (("x", s.x_m), ("y", s.y_m), ("z", s.z_m)):
-                lo, hi = getattr(fence, axis)
-                if not lo <= v <= hi:
-                    raise SafetyAbort(f"geofence: {axis} = {v:.3f} m outside [{lo}, {hi}]")
+        # A finite sum means every term is finite (an inf or NaN term makes it inf or NaN);
+        # only a sum that is not is searched term by term (the first such field is reported).
+        if not math.isfinite(s.x_m + s.y_m + s.z_m + s.vx_mps + s.vy_mps + s.vz_mps + s.roll_rad
+                             + s.pitch_rad + s.yaw_rad + s.wx_radps + s.wy_radps + s.wz_radps):
+            for name in _STATE_FIELDS:
+                if not math.isfinite(getattr(s, name)):  # NaN would pass every comparison below
+                    raise SafetyAbort(f"non-finite state: {name} = {getattr(s, name)}")
+        if self._fence is not None:
+            (xlo, xhi), (ylo, yhi), (zlo, zhi) = self._fence
+            if not (xlo <= s.x_m <= xhi and ylo <= s.y_m <= yhi and zlo <= s.z_m <= zhi):
+                for axis, v, (lo, hi) in zip("xyz", (s.x_m, s.y_m, s.z_m), self._fence, strict=True):
+                    if not lo <= v <= hi:
+                        raise SafetyAbort(f"geofence: {axis} = {v:.3f} m outside [{lo}, {hi}]")
         tilt = tilt_rad(s)
-        self._max_tilt = max(self._max_tilt, tilt)
-        limit = units.rad(self.mission.spec.max_tilt_deg)
-        if tilt > limit:
+        if tilt > self._max_tilt:
+            self._max_tilt = tilt
+        if tilt > self._tilt_limit:
             raise SafetyAbort(f"tilt {units.deg(tilt):.1f}° exceeds max_tilt_deg "
                               f"{self.mission.spec.max_tilt_deg}")
         if s.supervisor_info & (SUP_LOCKED | SUP_CRASHED):
@@ -489,7 +504,7 @@ class FlightRunner:
 
     def run(self) -> FlightResult:
         """Fly the mission; SIGINT, SIGTERM and SIGHUP end it with the safe stop (main thread)."""
-        with _SignalsAsExceptions() as signals:
+        with _SignalsAsExceptions() as signals, _collector_skips_objects_alive_at_start():
             return self._run(signals)
 
     def _run(self, signals: _SignalsAsExceptions) -> FlightResult:
@@ -558,6 +573,23 @@ class FlightRunner:
             self.log.close(Outcome.ERROR.value, reason=reason, stop_setpoints_sent=self._stops_sent)
         except CfctlError:
             pass
+
+
+@contextlib.contextmanager
+def _collector_skips_objects_alive_at_start():
+    """For the flight, the objects that exist when it starts (modules, the link and its
+    vehicle, the mission) are left out of the cyclic garbage collector's generations
+    (`gc.freeze`): a full collection during the flight then traverses only what the flight
+    created. They are handed back when it ends. Left alone when the process froze objects
+    itself."""
+    if gc.get_freeze_count():
+        yield
+        return
+    gc.freeze()
+    try:
+        yield
+    finally:
+        gc.unfreeze()
 
 
 def _health_dict(link: Link) -> dict[str, float]:
