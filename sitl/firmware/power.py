@@ -28,18 +28,41 @@ INV_SQRT2 = 0.707106781
 
 def invert_cubic(prop: PropCurve, force_n: float) -> float:
     """Motor voltage [V] at which ``prop`` gives ``force_n`` (closed-form Cardano, one real root)."""
-    a, b, c, d = prop.c3, prop.c2, prop.c1, prop.c0 - force_n
-    p = (3.0 * a * c - b * b) / (3.0 * a * a)
-    q = (2.0 * b * b * b - 9.0 * a * b * c + 27.0 * a * a * d) / (27.0 * a * a * a)
-    disc = q * q / 4.0 + p * p * p / 27.0
-    if disc >= 0.0:
-        sd = math.sqrt(disc)
-        t = math.cbrt(-q / 2.0 + sd) + math.cbrt(-q / 2.0 - sd)
-    else:  # three real roots: take the largest (monotone region)
-        r = math.sqrt(-p / 3.0)
-        phi = math.acos(max(-1.0, min(1.0, 3.0 * q / (2.0 * p * r))))
-        t = 2.0 * r * math.cos(phi / 3.0)
-    return t - b / (3.0 * a)
+    return CubicInverse(prop)(force_n)
+
+
+class CubicInverse:
+    """`invert_cubic` for one propeller curve, its force-independent terms computed once.
+
+    Every term is the same expression, evaluated in the same order, as the closed form written
+    out in one piece, so the voltage is the same to the last bit.
+    """
+
+    __slots__ = ("c0", "p", "q_const", "q_d", "q_den", "p3", "shift")
+
+    def __init__(self, prop: PropCurve) -> None:
+        a, b, c = prop.c3, prop.c2, prop.c1
+        self.c0 = prop.c0
+        p = self.p = (3.0 * a * c - b * b) / (3.0 * a * a)
+        # q = (2b³ − 9abc + 27a²·d) / (27a³) with d = c0 − F
+        self.q_const = 2.0 * b * b * b - 9.0 * a * b * c
+        self.q_d = 27.0 * a * a
+        self.q_den = 27.0 * a * a * a
+        self.p3 = p * p * p / 27.0
+        self.shift = b / (3.0 * a)
+
+    def __call__(self, force_n: float) -> float:
+        q = (self.q_const + self.q_d * (self.c0 - force_n)) / self.q_den
+        disc = q * q / 4.0 + self.p3
+        if disc >= 0.0:
+            sd = math.sqrt(disc)
+            t = math.cbrt(-q / 2.0 + sd) + math.cbrt(-q / 2.0 - sd)
+        else:  # three real roots: take the largest (monotone region)
+            p = self.p
+            r = math.sqrt(-p / 3.0)
+            phi = math.acos(max(-1.0, min(1.0, 3.0 * q / (2.0 * p * r))))
+            t = 2.0 * r * math.cos(phi / 3.0)
+        return t - self.shift
 
 
 def forster_command(force_n: float) -> float:
@@ -70,8 +93,11 @@ class PowerStage:
         """Requested commands before compensation and cap (``motor.mXreq``)."""
         self.pwm = (0, 0, 0, 0)
         """Final PWM ratios (``motor.mX``)."""
+        self._inverse = CubicInverse(self.prop)
         self._vtab: list[float | None] = [None] * 65536
         """Motor voltage per command 0…65535, filled on first use (a flight visits thousands)."""
+        self._vhigh: dict[int, float] = {}
+        """The same above 65535 (uncapped commands of a saturated mixer)."""
 
     def filter_vbat(self, vbat: float) -> None:
         """One 1 kHz step of the firmware's supply-voltage low-pass."""
@@ -81,8 +107,8 @@ class PowerStage:
         r = int(roll / 2.0)
         p = int(pitch / 2.0)
         if -1e9 < thrust < 1e9:  # the usual case: plain truncation
-            self.req = (int(thrust - r + p + yaw), int(thrust - r - p - yaw),
-                        int(thrust + r - p + yaw), int(thrust + r + p - yaw))
+            tr, tl = thrust - r, thrust + r  # the first operation of M1/M2 and of M3/M4
+            self.req = (int(tr + p + yaw), int(tr - p - yaw), int(tl - p + yaw), int(tl + p - yaw))
         else:  # NaN, ±inf, huge: as the FPU converts (sitl.firmware.fpu)
             self.req = (f2i32(thrust - r + p + yaw), f2i32(thrust - r - p - yaw),
                         f2i32(thrust + r - p + yaw), f2i32(thrust + r + p - yaw))
@@ -92,26 +118,39 @@ class PowerStage:
         ax = tx / (4.0 * self.lever)
         ay = ty / (4.0 * self.lever)
         az = tz / (4.0 * self.t2t)
-        forces = (f - ax - ay - az, f - ax + ay + az, f + ax + ay - az, f + ax - ay + az)
+        f1, f2, f3, f4 = f - ax - ay - az, f - ax + ay + az, f + ax + ay - az, f + ax - ay + az
+        # max(0.0, f) as the conditional it is (NaN → 0.0), unrolled over the four motors
+        f1 = f1 if f1 > 0.0 else 0.0
+        f2 = f2 if f2 > 0.0 else 0.0
+        f3 = f3 if f3 > 0.0 else 0.0
+        f4 = f4 if f4 > 0.0 else 0.0
         if self.grams:
-            self.req = tuple(int(forster_command(max(0.0, fi))) for fi in forces)  # type: ignore[assignment]
+            self.req = (int(forster_command(f1)), int(forster_command(f2)), int(forster_command(f3)),
+                        int(forster_command(f4)))
             return
         s = 65535.0 / self.tmax
-        self.req = tuple(f2i32(max(0.0, fi) * s) for fi in forces)  # type: ignore[assignment]
+        # `f2i32` only where the FPU's conversion is more than plain truncation (NaN, saturation)
+        c1, c2, c3, c4 = f1 * s, f2 * s, f3 * s, f4 * s
+        lo, hi = -2147483648.0, 2147483647.0
+        self.req = (int(c1) if lo < c1 < hi else f2i32(c1), int(c2) if lo < c2 < hi else f2i32(c2),
+                    int(c3) if lo < c3 < hi else f2i32(c3), int(c4) if lo < c4 < hi else f2i32(c4))
 
     def mix_force(self, forces: tuple[float, float, float, float]) -> None:
         self.req = tuple(f2i32(min(max(n, 0.0), 1.0) * 65535.0) for n in forces)  # type: ignore[assignment]
 
     def _voltage(self, cmd: int) -> float:
-        """Motor voltage for a command (``cubic⁻¹``; tabulated for 0…65535). Above 65535 the
-        force exceeds THRUST_MAX and the cubic is inverted beyond its fit, as
+        """Motor voltage for a command (``cubic⁻¹``; tabulated for 0…65535, cached above). Above
+        65535 the force exceeds THRUST_MAX and the cubic is inverted beyond its fit, as
         ``motorsCompensateBatteryVoltage`` does with the uncapped command."""
         if cmd > 65535:
-            return invert_cubic(self.prop, cmd / 65535.0 * self.tmax)
+            v = self._vhigh.get(cmd)
+            if v is None:
+                v = self._vhigh[cmd] = self._inverse(cmd / 65535.0 * self.tmax)
+            return v
         v = self._vtab[cmd]
         if v is None:
             v = self._vtab[cmd] = (legacy_motor_voltage(cmd) if self.grams
-                                   else invert_cubic(self.prop, cmd / 65535.0 * self.tmax))
+                                   else self._inverse(cmd / 65535.0 * self.tmax))
         return v
 
     def compensated(self, cmd: int) -> int:
@@ -132,35 +171,47 @@ class PowerStage:
             if vb < 2.0:
                 m1 = m2 = m3 = m4 = 0
             else:
+                # the table holds nearly every command of a flight: look it up here, call
+                # `_voltage` only to fill it (or above 65535)
                 k = 65535.0 / vb
                 tab = self._vtab
-                volt = self._voltage
                 if m1 < tmin:
                     m1 = 0
                 else:
-                    m1 = int(((tab[m1] if m1 <= 65535 else None) or volt(m1)) * k)
+                    v = tab[m1] if m1 <= 65535 else None
+                    m1 = int((self._voltage(m1) if v is None else v) * k)
                 if m2 < tmin:
                     m2 = 0
                 else:
-                    m2 = int(((tab[m2] if m2 <= 65535 else None) or volt(m2)) * k)
+                    v = tab[m2] if m2 <= 65535 else None
+                    m2 = int((self._voltage(m2) if v is None else v) * k)
                 if m3 < tmin:
                     m3 = 0
                 else:
-                    m3 = int(((tab[m3] if m3 <= 65535 else None) or volt(m3)) * k)
+                    v = tab[m3] if m3 <= 65535 else None
+                    m3 = int((self._voltage(m3) if v is None else v) * k)
                 if m4 < tmin:
                     m4 = 0
                 else:
-                    m4 = int(((tab[m4] if m4 <= 65535 else None) or volt(m4)) * k)
+                    v = tab[m4] if m4 <= 65535 else None
+                    m4 = int((self._voltage(m4) if v is None else v) * k)
         else:
-            m1, m2, m3, m4 = (m if m >= tmin else 0 for m in (m1, m2, m3, m4))
-        hi = max(m1, m2, m3, m4)
+            m1 = m1 if m1 >= tmin else 0
+            m2 = m2 if m2 >= tmin else 0
+            m3 = m3 if m3 >= tmin else 0
+            m4 = m4 if m4 >= tmin else 0
+        hi = m1 if m1 >= m2 else m2
+        if m3 > hi:
+            hi = m3
+        if m4 > hi:
+            hi = m4
         if hi > 65535:
             red = hi - 65535
             m1, m2, m3, m4 = m1 - red, m2 - red, m3 - red, m4 - red
         idle = self.idle_thrust
-        self.pwm = (m1 if m1 > idle else idle, m2 if m2 > idle else idle,
-                    m3 if m3 > idle else idle, m4 if m4 > idle else idle)
-        return self.pwm
+        pwm = self.pwm = (m1 if m1 > idle else idle, m2 if m2 > idle else idle,
+                          m3 if m3 > idle else idle, m4 if m4 > idle else idle)
+        return pwm
 
     def stop(self) -> None:
         """Motors not allowed: everything zero."""
