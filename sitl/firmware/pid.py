@@ -52,8 +52,8 @@ class Pid:
         """One update with the current ``desired``; returns the (clamped) output."""
         desired = self.desired
         e = desired - measured
-        dm = measured - self.prev_measured
         if is_yaw:
+            dm = measured - self.prev_measured
             if not -180.0 <= e <= 180.0:
                 e = wrap180(e)
             if not -180.0 <= dm <= 180.0:
@@ -69,6 +69,8 @@ class Pid:
         out = self.kp * e + self.ki * integ + self.kff * desired
         kd = self.kd
         if kd != 0.0:
+            if not is_yaw:  # the measurement step is needed only here (its yaw wrap above may raise)
+                dm = measured - self.prev_measured
             deriv = dm / dt
             if self.lpf is not None:
                 deriv = self.lpf.apply(deriv)
@@ -194,7 +196,7 @@ class PidController:
             if key != self._mode_key:  # the firmware's previous mode starts all-zero
                 self.reset_all(est)
                 self._mode_key = key
-        if tick % 2 == 0:
+        if not tick & 1:  # 500 Hz: the attitude and rate loops (plain locals: the hot path)
             my = mode.yaw
             if my == _VEL:
                 yaw_d = self.att_yaw + sp.attitude_rate.yaw * ATTITUDE_DT
@@ -214,23 +216,29 @@ class PidController:
             if mode.z == _DIS:
                 self.actuator_thrust = sp.thrust
             if mode.x == _DIS or mode.y == _DIS:
-                self.att_roll = sp.attitude.roll
-                self.att_pitch = sp.attitude.pitch
+                att = sp.attitude
+                self.att_roll = att_roll = att.roll
+                self.att_pitch = att_pitch = att.pitch
+            else:
+                att_roll, att_pitch = self.att_roll, self.att_pitch
             # attitude loop (deg → deg/s)
             pr, pp, py = self.pid_roll, self.pid_pitch, self.pid_yaw
-            pr.desired = self.att_roll
-            rr = pr.update(est.roll)
-            pp.desired = self.att_pitch
-            rp = pp.update(est.pitch)
-            py.desired = self.att_yaw
+            roll, pitch = est.roll, est.pitch
+            pr.desired = att_roll
+            rr = pr.update(roll)
+            pp.desired = att_pitch
+            rp = pp.update(pitch)
+            py.desired = yaw_d
             ry = py.update(est.yaw, True)
             if mode.roll == _VEL:
                 rr = sp.attitude_rate.roll
-                pr.reset(est.roll)
+                pr.reset(roll)
             if mode.pitch == _VEL:
                 rp = sp.attitude_rate.pitch
-                pp.reset(est.pitch)
-            self.rate_roll, self.rate_pitch, self.rate_yaw = rr, rp, ry
+                pp.reset(pitch)
+            self.rate_roll = rr
+            self.rate_pitch = rp
+            self.rate_yaw = ry
             # rate loop (deg/s → int16), measured pitch rate = −gyro.y
             q1, q2, q3 = self.roll_rate, self.pitch_rate, self.yaw_rate
             q1.desired = rr
@@ -244,8 +252,8 @@ class PidController:
             self.pitch = 32767 if o > 32767.0 else (-32767 if o < -32767.0 else (int(o) if o == o else 0))
             o = q3.update(est.gyro_z)
             self.yaw = -(32767 if o > 32767.0 else (-32767 if o < -32767.0 else (int(o) if o == o else 0)))
-        self.thrust = self.actuator_thrust
-        if self.thrust == 0.0:
+        thrust = self.thrust = self.actuator_thrust
+        if thrust == 0.0:
             self.roll = self.pitch = self.yaw = 0
             self.reset_all(est)
             self.att_yaw = est.yaw

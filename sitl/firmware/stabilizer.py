@@ -179,7 +179,9 @@ class Firmware:
     def tick(self, now: int) -> None:
         """One 1 kHz stabilizer iteration at tick ``now`` [ms since boot]."""
         self.now = now
-        if now & 1 and self.controller_id == CONTROLLER_ID_PID and self._pending_controller is None:
+        if self._pending_controller is not None:
+            self._apply_controller()
+        elif now & 1 and self.controller_id == CONTROLLER_ID_PID:
             # Odd tick with the PID: nothing is scheduled (HL commander, power management and
             # supervisor run on multiples of 10 and 40 ms) and the PID's outputs change only at
             # 500 Hz (``control.thrust`` is copied from the same value), so the last PWM stands.
@@ -188,8 +190,6 @@ class Firmware:
             if power.pwm is not self._pwm_sent:
                 self._set_pwm(power.pwm, now)
             return
-        if self._pending_controller is not None:
-            self._apply_controller()
         sup = self.supervisor
         est = self.estimator
         if now % PM_PERIOD_MS == 0:
@@ -203,26 +203,26 @@ class Firmware:
         if now % SUPERVISOR_PERIOD_MS == 0:
             est.update(now)
             sup.update(now, est.acc_body(), self.commander.age_ms(now), self._pwm_active)
-        if sup.state == WARNING_LEVEL_OUT or not sup.motors_allowed:
+        motors_allowed = sup.motors_allowed
+        if not motors_allowed or sup.state == WARNING_LEVEL_OUT:
             sp = sup.override(sp)
         self.setpoint = sp
         power = self.power
         power.vbat_filtered += power.vbat_gain * (self.pm.vbat - power.vbat_filtered)
+        est.update(now)
         if self.controller_id == CONTROLLER_ID_PID:
             pid = self.pid
-            est.update(now)
             pid.update(sp, est, now)
-            if sup.motors_allowed:
+            if motors_allowed:
                 power.mix_legacy(pid.thrust, pid.roll, pid.pitch, pid.yaw)
                 pwm = power.output()
             else:
                 power.stop()
                 pwm = power.pwm
         else:
-            est.update(now)
             c = self.oot.update(sp, self.sensors_t(), self.state_t(), now)  # type: ignore[union-attr]
             self.control = c
-            if sup.motors_allowed:
+            if motors_allowed:
                 mode = c.mode
                 if mode == ControlMode.LEGACY:
                     power.mix_legacy(c.thrust, c.roll, c.pitch, c.yaw)
@@ -238,10 +238,12 @@ class Firmware:
 
     def _set_pwm(self, pwm: tuple[int, int, int, int], now: int) -> None:
         mp = self.motor_power_set
-        if mp["enable"] == 1:  # motors.c motorsSetRatio: the override replaces every ratio, even a stop
-            pwm = (mp["m1"], mp["m2"], mp["m3"], mp["m4"])
-        elif mp["enable"] == 2:
-            pwm = (mp["m1"],) * 4
+        enable = mp["enable"]
+        if enable:
+            if enable == 1:  # motors.c motorsSetRatio: the override replaces every ratio, even a stop
+                pwm = (mp["m1"], mp["m2"], mp["m3"], mp["m4"])
+            elif enable == 2:
+                pwm = (mp["m1"],) * 4
         m1, m2, m3, m4 = pwm
         idle = self.power.idle_thrust
         self._pwm_sent = pwm

@@ -12,13 +12,44 @@ Firmware units and conventions throughout, exactly as a C controller sees them:
 * the legacy thrust is the dimensionless 0…65535 command.
 
 All values are frozen dataclasses: the emulated firmware builds a fresh one per use, so a
-controller can keep references without aliasing surprises.
+controller can keep references without aliasing surprises. Their ``__init__`` is replaced by
+`_fast_init` (the same signature, the same stored values) because the stabilizer builds several
+per 1 kHz tick.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass, fields
 from enum import IntEnum
+
+
+def _fast_init(cls):
+    """Give a frozen, slotted dataclass an ``__init__`` that stores through the slots' own
+    descriptors.
+
+    The generated ``__init__`` of a frozen dataclass sets each field with
+    ``object.__setattr__(self, name, value)`` (the class's ``__setattr__`` refuses), a generic
+    attribute lookup per field; calling the slot's member descriptor directly does the same store
+    at a third of the cost. Same parameters, order and defaults as the dataclass ``__init__``
+    (kept as ``_dataclass_init`` for the tests that compare the two).
+    """
+    fs = fields(cls)
+    env = {f"_set_{f.name}": getattr(cls, f.name).__set__ for f in fs}
+    params = []
+    for f in fs:
+        if f.default is MISSING:
+            params.append(f.name)
+        else:
+            env[f"_default_{f.name}"] = f.default
+            params.append(f"{f.name}=_default_{f.name}")
+    body = "".join(f"    _set_{f.name}(self, {f.name})\n" for f in fs)
+    ns: dict = {}
+    exec(f"def __init__(self, {', '.join(params)}):\n{body}", env, ns)  # noqa: S102
+    init = ns["__init__"]
+    init.__qualname__ = f"{cls.__qualname__}.__init__"
+    cls._dataclass_init = cls.__init__
+    cls.__init__ = init
+    return cls
 
 
 class StabMode(IntEnum):
@@ -37,6 +68,7 @@ class ControlMode(IntEnum):
     FORCE = 2
 
 
+@_fast_init
 @dataclass(frozen=True, slots=True)
 class Vec3:
     """``struct vec3_s`` (point_t, velocity_t, acc_t, jerk_t, Axis3f); unit per use."""
@@ -49,6 +81,7 @@ class Vec3:
 ZERO_VEC = Vec3()
 
 
+@_fast_init
 @dataclass(frozen=True, slots=True)
 class Attitude:
     """``attitude_t``: roll, pitch (legacy sign), yaw [deg] — or [deg/s] when used as a rate."""
@@ -61,6 +94,7 @@ class Attitude:
 ZERO_ATT = Attitude()
 
 
+@_fast_init
 @dataclass(frozen=True, slots=True)
 class Quaternion:
     """``quaternion_t`` in x, y, z, w order (right-handed, not pitch-inverted)."""
@@ -74,6 +108,7 @@ class Quaternion:
 IDENTITY_QUAT = Quaternion()
 
 
+@_fast_init
 @dataclass(frozen=True, slots=True)
 class SetpointMode:
     """``setpoint_mode_t``: one `StabMode` value per axis."""
@@ -105,6 +140,7 @@ def mode_of(x: int, y: int, z: int, roll: int, pitch: int, yaw: int, quat: int) 
     return m
 
 
+@_fast_init
 @dataclass(frozen=True, slots=True)
 class Setpoint:
     """``setpoint_t``: what the commander hands the controller.
@@ -137,6 +173,7 @@ NULL_SETPOINT = Setpoint()
 """The all-zero setpoint (every mode disabled, thrust 0): motors off."""
 
 
+@_fast_init
 @dataclass(frozen=True, slots=True)
 class State:
     """``state_t``: the state estimate.
@@ -152,6 +189,7 @@ class State:
     acc: Vec3 = ZERO_VEC
 
 
+@_fast_init
 @dataclass(frozen=True, slots=True)
 class Baro:
     """``baro_t``: pressure [mbar], temperature [°C], altitude above sea level [m]."""
@@ -161,6 +199,7 @@ class Baro:
     asl: float = 0.0
 
 
+@_fast_init
 @dataclass(frozen=True, slots=True)
 class Sensors:
     """``sensorData_t``: body-frame IMU. acc [g] (specific force), gyro [deg/s], mag [gauss]."""
@@ -173,6 +212,7 @@ class Sensors:
     """[µs] since boot."""
 
 
+@_fast_init
 @dataclass(frozen=True, slots=True)
 class Control:
     """``control_t``: the controller's output, read according to ``mode``.
