@@ -33,6 +33,7 @@ from sitl.firmware.app_tables import register_app_tables
 from sitl.firmware.types import Control, Sensors, Setpoint, StabMode, State
 
 _D2R = math.pi / 180.0
+_ABS, _VEL = int(StabMode.ABS), int(StabMode.VELOCITY)  # plain ints: compared on every tick
 
 
 class FtsmcOotController:
@@ -118,17 +119,18 @@ class FtsmcOotController:
     def update(self, setpoint: Setpoint, sensors: Sensors, state: State, tick: int) -> Control:
         """One 1 kHz tick: firmware units in, force-torque out."""
         mode = setpoint.mode
-        if setpoint.thrust == 0.0 and not any(mode.key()):
+        if setpoint.thrust == 0.0 and not (mode.x or mode.y or mode.z or mode.roll or mode.pitch
+                                           or mode.yaw or mode.quat):  # no axis enabled
             if self._running:
                 self.init()
             return Control.force_torque(0.0, 0.0, 0.0, 0.0)
         self._running = True
-        att = state.attitude
+        att, p, v, gyro = state.attitude, state.position, state.velocity, sensors.gyro
         meas = Measurement(
-            (state.position.x, state.position.y, state.position.z),
-            (state.velocity.x, state.velocity.y, state.velocity.z),
+            (p.x, p.y, p.z),
+            (v.x, v.y, v.z),
             (att.roll * _D2R, units.pitch_from_firmware(att.pitch), att.yaw * _D2R),
-            (sensors.gyro.x * _D2R, sensors.gyro.y * _D2R, sensors.gyro.z * _D2R),
+            (gyro.x * _D2R, gyro.y * _D2R, gyro.z * _D2R),
         )
         ref = self._reference(setpoint, meas)
         self.cascade.tick = tick  # loops run on the firmware's tick, as RATE_DO_EXECUTE does
@@ -140,27 +142,26 @@ class FtsmcOotController:
 
     def _reference(self, sp: Setpoint, meas: Measurement) -> Reference:
         mode = sp.mode
-        absolute = mode.x == StabMode.ABS and mode.y == StabMode.ABS and mode.z == StabMode.ABS
-        if mode.quat == StabMode.ABS:  # full-state setpoints carry yaw in the quaternion
+        absolute = mode.x == _ABS and mode.y == _ABS and mode.z == _ABS
+        if mode.quat == _ABS:  # full-state setpoints carry yaw in the quaternion
             q = sp.attitude_quaternion
             yaw = units.euler_from_quaternion(q.x, q.y, q.z, q.w)[2]
             yaw_rate = sp.attitude_rate.yaw * _D2R
             self._yaw_d = None
-        elif mode.yaw == StabMode.ABS:
+        elif mode.yaw == _ABS:
             yaw, yaw_rate = sp.attitude.yaw * _D2R, 0.0
             self._yaw_d = None
         else:
-            yaw_rate = sp.attitude_rate.yaw * _D2R if mode.yaw == StabMode.VELOCITY else 0.0
+            yaw_rate = sp.attitude_rate.yaw * _D2R if mode.yaw == _VEL else 0.0
             if self._yaw_d is None:
                 self._yaw_d = meas.euler[2]
             self._yaw_d = units.wrap_pi(self._yaw_d + yaw_rate * self.dt)
             yaw = self._yaw_d
         if absolute:
             self._hold = None
-            return Reference((sp.position.x, sp.position.y, sp.position.z),
-                             (sp.velocity.x, sp.velocity.y, sp.velocity.z),
-                             (sp.acceleration.x, sp.acceleration.y, sp.acceleration.z),
-                             yaw=yaw, yaw_rate=yaw_rate)
+            p, v, a = sp.position, sp.velocity, sp.acceleration
+            return Reference((p.x, p.y, p.z), (v.x, v.y, v.z), (a.x, a.y, a.z), yaw=yaw,
+                             yaw_rate=yaw_rate)
         self.fallback_ticks += 1
         if self._hold is None:
             self._hold = meas.p

@@ -50,6 +50,7 @@ from sitl.model import ModelParams, ThrustMode
 from sitl.motors import Motors
 
 CONTROLLER_ID_PID = 1
+_LEGACY, _FORCE_TORQUE = ControlMode.LEGACY, ControlMode.FORCE_TORQUE  # compared on every OOT tick
 
 
 class Firmware:
@@ -163,16 +164,14 @@ class Firmware:
     def state_t(self) -> State:
         """The estimate as ``state_t`` (firmware units)."""
         e = self.estimator
-        qx, qy, qz, qw = e.quaternion()
-        ax, ay, az = e.acc_world()
-        return State(Attitude(e.roll, e.pitch, e.yaw), Quaternion(qx, qy, qz, qw),
-                     Vec3(e.x, e.y, e.z), Vec3(e.vx, e.vy, e.vz), Vec3(ax, ay, az))
+        q = Quaternion(*e.quaternion())
+        acc = Vec3(*e.acc_world())
+        return State(Attitude(e.roll, e.pitch, e.yaw), q, Vec3(e.x, e.y, e.z), Vec3(e.vx, e.vy, e.vz), acc)
 
     def sensors_t(self) -> Sensors:
         """IMU as ``sensorData_t``: acc [g], gyro [deg/s] (body frame)."""
         e = self.estimator
-        ax, ay, az = e.acc_body()
-        return Sensors(acc=Vec3(ax, ay, az), gyro=Vec3(e.gyro_x, e.gyro_y, e.gyro_z),
+        return Sensors(Vec3(*e.acc_body()), Vec3(e.gyro_x, e.gyro_y, e.gyro_z),
                        interrupt_timestamp=self.now * 1000)
 
     # --- the loop --------------------------------------------------------------------------------
@@ -224,9 +223,9 @@ class Firmware:
             self.control = c
             if motors_allowed:
                 mode = c.mode
-                if mode == ControlMode.LEGACY:
+                if mode == _LEGACY:
                     power.mix_legacy(c.thrust, c.roll, c.pitch, c.yaw)
-                elif mode == ControlMode.FORCE_TORQUE:
+                elif mode == _FORCE_TORQUE:
                     power.mix_force_torque(c.thrust_si, c.torque_x, c.torque_y, c.torque_z)
                 else:
                     power.mix_force(c.normalized_forces)
