@@ -34,6 +34,7 @@ from sitl.firmware.types import Control, Sensors, Setpoint, StabMode, State
 
 _D2R = math.pi / 180.0
 _ABS, _VEL = int(StabMode.ABS), int(StabMode.VELOCITY)  # plain ints: compared on every tick
+_MOTORS_OFF = Control.force_torque(0.0, 0.0, 0.0, 0.0)
 
 
 class FtsmcOotController:
@@ -48,6 +49,13 @@ class FtsmcOotController:
         self._hold: tuple[float, float, float] | None = None
         self._yaw_d: float | None = None
         self._running = False
+        self._ref_setpoint: Setpoint | None = None
+        self._ref: Reference | None = None
+        """The reference of the last setpoint whose reference depends on nothing else (absolute
+        position and yaw): the commander hands the same setpoint object to ten ticks in a row."""
+        self._control = _MOTORS_OFF
+        self._control_of: tuple[object, object] = (None, None)
+        """The thrust and torque objects `_control` was built from (reused while the cascade holds them)."""
 
     # --- OotController protocol -------------------------------------------------------------------
 
@@ -58,6 +66,7 @@ class FtsmcOotController:
         self._hold = None
         self._yaw_d = None
         self._running = False
+        self._ref_setpoint = self._ref = None
 
     def test(self) -> bool:
         return True
@@ -123,7 +132,7 @@ class FtsmcOotController:
                                            or mode.yaw or mode.quat):  # no axis enabled
             if self._running:
                 self.init()
-            return Control.force_torque(0.0, 0.0, 0.0, 0.0)
+            return _MOTORS_OFF
         self._running = True
         att, p, v, gyro = state.attitude, state.position, state.velocity, sensors.gyro
         meas = Measurement(
@@ -136,11 +145,20 @@ class FtsmcOotController:
         self.cascade.tick = tick  # loops run on the firmware's tick, as RATE_DO_EXECUTE does
         out = self.cascade.step(ref, meas)
         self.last = out
-        return Control.force_torque(out.thrust_n, *out.torque)
+        thrust, torque = out.thrust_n, out.torque
+        c_thrust, c_torque = self._control_of
+        if thrust is not c_thrust or torque is not c_torque:  # a loop ran: new values
+            self._control = Control.force_torque(thrust, *torque)
+            self._control_of = (thrust, torque)
+        return self._control
 
     # --- helpers ----------------------------------------------------------------------------------
 
     def _reference(self, sp: Setpoint, meas: Measurement) -> Reference:
+        if sp is self._ref_setpoint:  # the same absolute setpoint as before: the same reference
+            self._yaw_d = None
+            self._hold = None
+            return self._ref  # type: ignore[return-value]
         mode = sp.mode
         absolute = mode.x == _ABS and mode.y == _ABS and mode.z == _ABS
         if mode.quat == _ABS:  # full-state setpoints carry yaw in the quaternion
@@ -160,8 +178,11 @@ class FtsmcOotController:
         if absolute:
             self._hold = None
             p, v, a = sp.position, sp.velocity, sp.acceleration
-            return Reference((p.x, p.y, p.z), (v.x, v.y, v.z), (a.x, a.y, a.z), yaw=yaw,
-                             yaw_rate=yaw_rate)
+            ref = Reference((p.x, p.y, p.z), (v.x, v.y, v.z), (a.x, a.y, a.z), yaw=yaw,
+                            yaw_rate=yaw_rate)
+            if self._yaw_d is None:  # yaw from the setpoint, not integrated: reusable
+                self._ref_setpoint, self._ref = sp, ref
+            return ref
         self.fallback_ticks += 1
         if self._hold is None:
             self._hold = meas.p

@@ -98,6 +98,9 @@ class PowerStage:
         """Motor voltage per command 0…65535, filled on first use (a flight visits thousands)."""
         self._vhigh: dict[int, float] = {}
         """The same above 65535 (uncapped commands of a saturated mixer)."""
+        self._ft_key: tuple[float, float, float, float] | None = None
+        self._ft_req = self.req
+        """Inputs and commands of the last force-torque mix."""
 
     def filter_vbat(self, vbat: float) -> None:
         """One 1 kHz step of the firmware's supply-voltage low-pass."""
@@ -114,6 +117,18 @@ class PowerStage:
                         f2i32(thrust + r - p + yaw), f2i32(thrust + r + p - yaw))
 
     def mix_force_torque(self, thrust_n: float, tx: float, ty: float, tz: float) -> None:
+        # A force-torque controller holds its command between loop runs: equal inputs give the
+        # same commands (a zero's sign can only change a zero force, which the clamp makes 0).
+        key = (thrust_n, tx, ty, tz)
+        if key == self._ft_key:
+            self.req = self._ft_req
+            return
+        self._ft_key = key
+        self._ft_req = self._force_torque_commands(thrust_n, tx, ty, tz)
+        self.req = self._ft_req
+
+    def _force_torque_commands(self, thrust_n: float, tx: float, ty: float,
+                               tz: float) -> tuple[int, int, int, int]:
         f = thrust_n / 4.0
         ax = tx / (4.0 * self.lever)
         ay = ty / (4.0 * self.lever)
@@ -125,15 +140,14 @@ class PowerStage:
         f3 = f3 if f3 > 0.0 else 0.0
         f4 = f4 if f4 > 0.0 else 0.0
         if self.grams:
-            self.req = (int(forster_command(f1)), int(forster_command(f2)), int(forster_command(f3)),
-                        int(forster_command(f4)))
-            return
+            return (int(forster_command(f1)), int(forster_command(f2)), int(forster_command(f3)),
+                    int(forster_command(f4)))
         s = 65535.0 / self.tmax
         # `f2i32` only where the FPU's conversion is more than plain truncation (NaN, saturation)
         c1, c2, c3, c4 = f1 * s, f2 * s, f3 * s, f4 * s
         lo, hi = -2147483648.0, 2147483647.0
-        self.req = (int(c1) if lo < c1 < hi else f2i32(c1), int(c2) if lo < c2 < hi else f2i32(c2),
-                    int(c3) if lo < c3 < hi else f2i32(c3), int(c4) if lo < c4 < hi else f2i32(c4))
+        return (int(c1) if lo < c1 < hi else f2i32(c1), int(c2) if lo < c2 < hi else f2i32(c2),
+                int(c3) if lo < c3 < hi else f2i32(c3), int(c4) if lo < c4 < hi else f2i32(c4))
 
     def mix_force(self, forces: tuple[float, float, float, float]) -> None:
         self.req = tuple(f2i32(min(max(n, 0.0), 1.0) * 65535.0) for n in forces)  # type: ignore[assignment]
