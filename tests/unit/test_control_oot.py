@@ -16,6 +16,7 @@ from sitl.firmware.types import (
     NULL_SETPOINT,
     Attitude,
     ControlMode,
+    Quaternion,
     Sensors,
     Setpoint,
     SetpointMode,
@@ -81,3 +82,28 @@ def test_closed_loop_in_firmware_units_converges():
         x = rk4_step(x, k * 1e-3, 1e-3, out.thrust_si, (out.torque_x, out.torque_y, out.torque_z), nod, par)
     np.testing.assert_allclose(x[0:3], [0.3, -0.3, 0.3], atol=1.5e-2)  # sgn(e_p) limit cycle at 100 Hz
     np.testing.assert_allclose(x[6:9], [0.0, 0.0, 0.0], atol=0.1)  # tilt jumps with sgn(e_p) in (25)
+
+
+def test_reused_reference_and_control_equal_fresh_ones():
+    """An unchanged absolute setpoint reuses its reference, an unchanged cascade output its
+    control: the same commands and state as rebuilding both on every tick, also when a
+    fallback setpoint comes in between and the first setpoint returns."""
+    q = units.quaternion_from_euler(0.0, 0.0, 0.4)
+    full = Setpoint(position=Vec3(0.2, -0.1, 1.0), attitude_quaternion=Quaternion(*q),
+                    mode=SetpointMode(x=StabMode.ABS, y=StabMode.ABS, z=StabMode.ABS, quat=StabMode.ABS))
+    pos = Setpoint(position=Vec3(0.0, 0.0, 1.0), attitude=Attitude(0.0, 0.0, 30.0), mode=POS)
+    rate = Setpoint(thrust=30000.0, attitude_rate=Attitude(0.0, 0.0, 20.0),
+                    mode=SetpointMode(z=StabMode.VELOCITY, yaw=StabMode.VELOCITY))
+    schedule = ([full] * 7 + [rate] * 5 + [full] * 4 + [pos] * 6 + [rate] * 3 + [pos] * 5
+                + [NULL_SETPOINT] + [pos] * 3)
+    cached, fresh = FtsmcOotController(G), FtsmcOotController(G)
+    x = [0.1, 0.0, 0.9, 0.0, 0.1, 0.0, 0.02, -0.01, 0.3, 0.1, 0.0, -0.2]
+    for tick, sp in enumerate(schedule, start=1):
+        st, se = fw_state(x)
+        fresh._ref_setpoint = None  # the reference rebuilt every tick
+        fresh._control_of = (None, None)  # and the control
+        a, b = cached.update(sp, se, st, tick), fresh.update(sp, se, st, tick)
+        assert a == b
+        assert (cached._hold, cached._yaw_d, cached.fallback_ticks) == (fresh._hold, fresh._yaw_d,
+                                                                         fresh.fallback_ticks)
+        x[8] += 0.01
