@@ -13,6 +13,7 @@ Everything enters the `Commander` with priority CRTP.
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 
@@ -29,8 +30,12 @@ _MANUAL = struct.Struct("<fffHB")
 M_SQRT1_2 = 0.70710678118654752440
 
 
+@functools.lru_cache(maxsize=4096)
 def decompress_quaternion(comp: int) -> Quaternion:
-    """FW ``quatdecompress``: "smallest three" u32 → (x, y, z, w) (protocol doc §11.1)."""
+    """FW ``quatdecompress``: "smallest three" u32 → (x, y, z, w) (protocol doc §11.1).
+
+    Cached: full-state setpoints repeat the same attitude packet after packet, and the
+    (immutable) result depends on ``comp`` alone."""
     mask = (1 << 9) - 1
     i_largest = comp >> 30
     q = [0.0, 0.0, 0.0, 0.0]
