@@ -30,11 +30,13 @@ def _fast_init(cls):
     The generated ``__init__`` of a frozen dataclass sets each field with
     ``object.__setattr__(self, name, value)`` (the class's ``__setattr__`` refuses), a generic
     attribute lookup per field; calling the slot's member descriptor directly does the same store
-    at a third of the cost. Same parameters, order and defaults as the dataclass ``__init__``
-    (kept as ``_dataclass_init`` for the tests that compare the two).
+    at less than half the cost. Same parameters, order and defaults as the dataclass ``__init__``
+    (kept as ``_dataclass_init`` for the tests that compare the two). Plain defaults only.
     """
     fs = fields(cls)
-    env = {f"_set_{f.name}": getattr(cls, f.name).__set__ for f in fs}
+    if any(f.default_factory is not MISSING or not f.init for f in fs) or hasattr(cls, "__post_init__"):
+        raise TypeError(f"{cls.__name__}: _fast_init handles plain fields with plain defaults only")
+    env = {"__name__": cls.__module__, **{f"_set_{f.name}": getattr(cls, f.name).__set__ for f in fs}}
     params = []
     for f in fs:
         if f.default is MISSING:
