@@ -19,6 +19,7 @@ FW ``power_distribution_quadrotor.c``, ``motors.c`` (protocol doc §21, model do
 from __future__ import annotations
 
 import math
+from math import trunc
 
 from sitl.firmware.fpu import f2i32
 from sitl.model import FORSTER_PWM_TO_THRUST, FW_RELEASES, ModelParams, PropCurve, legacy_motor_voltage
@@ -94,6 +95,9 @@ class PowerStage:
         self.pwm = (0, 0, 0, 0)
         """Final PWM ratios (``motor.mX``)."""
         self._inverse = CubicInverse(self.prop)
+        pr = self.prop
+        self._float_voltages = all(type(c) is float for c in (pr.c0, pr.c1, pr.c2, pr.c3, pr.thrust_max_n))
+        """The tabulated voltages are Python floats (`math.trunc` takes their products)."""
         self._vtab: list[float | None] = [None] * 65536
         """Motor voltage per command 0…65535, filled on first use (a flight visits thousands)."""
         self._vhigh: dict[int, float] = {}
@@ -111,7 +115,13 @@ class PowerStage:
         p = int(pitch / 2.0)
         if -1e9 < thrust < 1e9:  # the usual case: plain truncation
             tr, tl = thrust - r, thrust + r  # the first operation of M1/M2 and of M3/M4
-            self.req = (int(tr + p + yaw), int(tr - p - yaw), int(tl - p + yaw), int(tl + p - yaw))
+            m1, m2, m3, m4 = tr + p + yaw, tr - p - yaw, tl - p + yaw, tl + p - yaw
+            # `math.trunc` is int()'s truncation of a float without int()'s generic dispatch; the
+            # four sums have the same operand types, so one check covers them
+            if type(m1) is float:
+                self.req = (trunc(m1), trunc(m2), trunc(m3), trunc(m4))
+            else:
+                self.req = (int(m1), int(m2), int(m3), int(m4))
         else:  # NaN, ±inf, huge: as the FPU converts (sitl.firmware.fpu)
             self.req = (f2i32(thrust - r + p + yaw), f2i32(thrust - r - p - yaw),
                         f2i32(thrust + r - p + yaw), f2i32(thrust + r + p - yaw))
@@ -189,26 +199,28 @@ class PowerStage:
                 # `_voltage` only to fill it (or above 65535)
                 k = 65535.0 / vb
                 tab = self._vtab
+                # `math.trunc` is int()'s truncation of a float without int()'s generic dispatch
+                to_int = trunc if type(k) is float and self._float_voltages else int
                 if m1 < tmin:
                     m1 = 0
                 else:
                     v = tab[m1] if m1 <= 65535 else None
-                    m1 = int((self._voltage(m1) if v is None else v) * k)
+                    m1 = to_int((self._voltage(m1) if v is None else v) * k)
                 if m2 < tmin:
                     m2 = 0
                 else:
                     v = tab[m2] if m2 <= 65535 else None
-                    m2 = int((self._voltage(m2) if v is None else v) * k)
+                    m2 = to_int((self._voltage(m2) if v is None else v) * k)
                 if m3 < tmin:
                     m3 = 0
                 else:
                     v = tab[m3] if m3 <= 65535 else None
-                    m3 = int((self._voltage(m3) if v is None else v) * k)
+                    m3 = to_int((self._voltage(m3) if v is None else v) * k)
                 if m4 < tmin:
                     m4 = 0
                 else:
                     v = tab[m4] if m4 <= 65535 else None
-                    m4 = int((self._voltage(m4) if v is None else v) * k)
+                    m4 = to_int((self._voltage(m4) if v is None else v) * k)
         else:
             m1 = m1 if m1 >= tmin else 0
             m2 = m2 if m2 >= tmin else 0

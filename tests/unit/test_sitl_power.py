@@ -63,3 +63,23 @@ def test_force_torque_commands_convert_like_the_fpu():
     for f in (0.0, 0.01, 0.1, 1e6, 1e9, math.inf):
         stage.mix_force_torque(4.0 * f, 0.0, 0.0, 0.0)
         assert stage.req == (f2i32(f * s),) * 4
+
+
+def test_legacy_mix_and_output_truncate_like_int_for_any_number_type():
+    """`math.trunc` on Python floats, int() otherwise (numpy's float32 has no ``__trunc__``)."""
+    np = pytest.importorskip("numpy")
+    for thrust, roll, pitch, yaw in ((38000.7, 1201, -3003, 404), (np.float32(38000.7), 1201, -3003, 404),
+                                     (38000.7, 1201, -3003, np.float32(404.0)), (20.5, -7, 9, -1)):
+        stage = PowerStage(ModelParams())
+        stage.mix_legacy(thrust, roll, pitch, yaw)
+        r, p = int(roll / 2.0), int(pitch / 2.0)
+        assert stage.req == (int(thrust - r + p + yaw), int(thrust - r - p - yaw),
+                             int(thrust + r - p + yaw), int(thrust + r + p - yaw))
+        for vb in (4.2, np.float32(3.7)):
+            stage.vbat_filtered = vb
+            k = 65535.0 / vb
+            expect = [0 if m < stage.tmin_cmd else int(stage._voltage(m) * k) for m in stage.req]
+            hi = max(expect)
+            if hi > 65535:
+                expect = [m - (hi - 65535) for m in expect]
+            assert stage.output() == tuple(max(m, stage.idle_thrust) for m in expect)
