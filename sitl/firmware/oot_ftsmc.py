@@ -33,6 +33,8 @@ from sitl.firmware.app_tables import register_app_tables
 from sitl.firmware.types import Control, Sensors, Setpoint, StabMode, State
 
 _D2R = math.pi / 180.0
+_ABS, _VEL = int(StabMode.ABS), int(StabMode.VELOCITY)  # plain ints: compared on every tick
+_MOTORS_OFF = Control.force_torque(0.0, 0.0, 0.0, 0.0)
 
 
 class FtsmcOotController:
@@ -47,6 +49,13 @@ class FtsmcOotController:
         self._hold: tuple[float, float, float] | None = None
         self._yaw_d: float | None = None
         self._running = False
+        self._ref_setpoint: Setpoint | None = None
+        self._ref: Reference | None = None
+        """The reference of the last setpoint whose reference depends on nothing else (absolute
+        position and yaw): the commander hands the same setpoint object to ten ticks in a row."""
+        self._control = _MOTORS_OFF
+        self._control_of: tuple[object, object] = (None, None)
+        """The thrust and torque objects `_control` was built from (reused while the cascade holds them)."""
 
     # --- OotController protocol -------------------------------------------------------------------
 
@@ -57,6 +66,7 @@ class FtsmcOotController:
         self._hold = None
         self._yaw_d = None
         self._running = False
+        self._ref_setpoint = self._ref = None
 
     def test(self) -> bool:
         return True
@@ -118,49 +128,61 @@ class FtsmcOotController:
     def update(self, setpoint: Setpoint, sensors: Sensors, state: State, tick: int) -> Control:
         """One 1 kHz tick: firmware units in, force-torque out."""
         mode = setpoint.mode
-        if setpoint.thrust == 0.0 and not any(mode.key()):
+        if setpoint.thrust == 0.0 and not (mode.x or mode.y or mode.z or mode.roll or mode.pitch
+                                           or mode.yaw or mode.quat):  # no axis enabled
             if self._running:
                 self.init()
-            return Control.force_torque(0.0, 0.0, 0.0, 0.0)
+            return _MOTORS_OFF
         self._running = True
-        att = state.attitude
+        att, p, v, gyro = state.attitude, state.position, state.velocity, sensors.gyro
         meas = Measurement(
-            (state.position.x, state.position.y, state.position.z),
-            (state.velocity.x, state.velocity.y, state.velocity.z),
+            (p.x, p.y, p.z),
+            (v.x, v.y, v.z),
             (att.roll * _D2R, units.pitch_from_firmware(att.pitch), att.yaw * _D2R),
-            (sensors.gyro.x * _D2R, sensors.gyro.y * _D2R, sensors.gyro.z * _D2R),
+            (gyro.x * _D2R, gyro.y * _D2R, gyro.z * _D2R),
         )
         ref = self._reference(setpoint, meas)
         self.cascade.tick = tick  # loops run on the firmware's tick, as RATE_DO_EXECUTE does
         out = self.cascade.step(ref, meas)
         self.last = out
-        return Control.force_torque(out.thrust_n, *out.torque)
+        thrust, torque = out.thrust_n, out.torque
+        c_thrust, c_torque = self._control_of
+        if thrust is not c_thrust or torque is not c_torque:  # a loop ran: new values
+            self._control = Control.force_torque(thrust, *torque)
+            self._control_of = (thrust, torque)
+        return self._control
 
     # --- helpers ----------------------------------------------------------------------------------
 
     def _reference(self, sp: Setpoint, meas: Measurement) -> Reference:
+        if sp is self._ref_setpoint:  # the same absolute setpoint as before: the same reference
+            self._yaw_d = None
+            self._hold = None
+            return self._ref  # type: ignore[return-value]
         mode = sp.mode
-        absolute = mode.x == StabMode.ABS and mode.y == StabMode.ABS and mode.z == StabMode.ABS
-        if mode.quat == StabMode.ABS:  # full-state setpoints carry yaw in the quaternion
+        absolute = mode.x == _ABS and mode.y == _ABS and mode.z == _ABS
+        if mode.quat == _ABS:  # full-state setpoints carry yaw in the quaternion
             q = sp.attitude_quaternion
             yaw = units.euler_from_quaternion(q.x, q.y, q.z, q.w)[2]
             yaw_rate = sp.attitude_rate.yaw * _D2R
             self._yaw_d = None
-        elif mode.yaw == StabMode.ABS:
+        elif mode.yaw == _ABS:
             yaw, yaw_rate = sp.attitude.yaw * _D2R, 0.0
             self._yaw_d = None
         else:
-            yaw_rate = sp.attitude_rate.yaw * _D2R if mode.yaw == StabMode.VELOCITY else 0.0
+            yaw_rate = sp.attitude_rate.yaw * _D2R if mode.yaw == _VEL else 0.0
             if self._yaw_d is None:
                 self._yaw_d = meas.euler[2]
             self._yaw_d = units.wrap_pi(self._yaw_d + yaw_rate * self.dt)
             yaw = self._yaw_d
         if absolute:
             self._hold = None
-            return Reference((sp.position.x, sp.position.y, sp.position.z),
-                             (sp.velocity.x, sp.velocity.y, sp.velocity.z),
-                             (sp.acceleration.x, sp.acceleration.y, sp.acceleration.z),
-                             yaw=yaw, yaw_rate=yaw_rate)
+            p, v, a = sp.position, sp.velocity, sp.acceleration
+            ref = Reference((p.x, p.y, p.z), (v.x, v.y, v.z), (a.x, a.y, a.z), yaw=yaw,
+                            yaw_rate=yaw_rate)
+            if self._yaw_d is None:  # yaw from the setpoint, not integrated: reusable
+                self._ref_setpoint, self._ref = sp, ref
+            return ref
         self.fallback_ticks += 1
         if self._hold is None:
             self._hold = meas.p
