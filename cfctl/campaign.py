@@ -22,7 +22,9 @@ tilt. On the default Flow-deck vehicle these differ from the estimate's figures:
 tracks its estimate, the estimate drifts. `CampaignResult`
 aggregates: success rate by reason, distributions per step and metric, the worst flights, the
 rank correlation of each outcome with each factor, and the paired FTSMC − PID differences.
-The engine (`cfctl.engine`: processes or Dask) only schedules the flights.
+The engine (`cfctl.engine`: processes or Dask) only schedules the flights. A flight's log is
+written as CSV only when asked for (``--logs``, ``--log``); otherwise it is kept in memory
+(`cfctl.flightlog.FlightLogRecorder`) and analysed as the CSV would read back.
 """
 
 from __future__ import annotations
@@ -31,7 +33,6 @@ import io
 import math
 import re
 import shlex
-import tempfile
 import time
 import zlib
 from collections.abc import Callable, Mapping
@@ -302,48 +303,47 @@ def run_flight(cfg: CampaignConfig, index: int, controller: str) -> FlightSummar
     uri = flight_uri(cfg, draws)
     params_name = str(draws.get(PARAMS_FACTOR, cfg.params_path))
     quiet = Console(file=io.StringIO())
-    with tempfile.TemporaryDirectory(prefix="cfctl-campaign-") as tmp:
-        if cfg.log_path:
-            log_path = Path(cfg.log_path)
-        else:
-            folder = Path(cfg.logs_dir) if cfg.logs_dir else Path(tmp)
-            log_path = folder / f"{cfg.mission.name}-{index:06d}-{controller}.csv"
-        meta = {"campaign": {"seed": cfg.seed, "index": index, "controller": controller,
-                             "draws": dict(draws), "factors": [f.flag() for f in cfg.factors]}}
-        common = dict(index=index, controller=controller, draws=tuple(sorted(draws.items())),
-                      uri=uri, params=params_name)
-        try:
-            result = fly_mission(cfg.mission, cfg.params[params_name], Path(params_name), uri=uri,
-                                 mode=Mode(cfg.mode), controller=controller, log_path=log_path,
-                                 console=quiet, meta=meta)
-            log = read_flight_log(result.log_path)
-        except SafetyAbort as exc:  # refused before take-off (preflight no-go), as `cfctl fly` is
-            return FlightSummary(**common, outcome=Outcome.ABORTED.value, reason=str(exc),
-                                 kind=reason_kind(Outcome.ABORTED.value, str(exc)), rows=0,
-                                 max_tilt_deg=math.nan, cpu_s=time.process_time() - t_cpu)
-        except Exception as exc:  # noqa: BLE001 - one broken flight must not end the campaign
-            return FlightSummary(**common, outcome=Outcome.ERROR.value,
-                                 reason=f"{type(exc).__name__}: {exc}", kind="error", rows=0,
-                                 max_tilt_deg=math.nan, cpu_s=time.process_time() - t_cpu)
-        rep = analyse(log, band_pct=cfg.band_pct)
-        rows = log.mission_rows()
-        err2 = sum((log[f"{a}_m"][rows] - log[f"{a}_ref_m"][rows]) ** 2 for a in ("x", "y", "z"))
-        err2 = err2[np.isfinite(err2)]
-        kept = None if not (cfg.logs_dir or cfg.log_path) else str(result.log_path)
-        truth = truth_metrics(log)
-        drift = truth.get("estimate_drift_m", {})
-        return FlightSummary(
-            **common, outcome=result.outcome.value, reason=result.reason,
-            kind=reason_kind(result.outcome.value, result.reason), rows=result.rows,
-            max_tilt_deg=units.deg(result.max_tilt_rad), steps=rep.steps,
-            axis_rmse_m=tuple(sorted(rep.axis_rmse_m.items())),
-            rmse_m=float(np.sqrt(err2.mean())) if err2.size else math.nan,
-            max_error_m=float(np.sqrt(err2.max())) if err2.size else math.nan,
-            true_rmse_m=float(truth.get("true_rms_3d_m", math.nan)),
-            drift_m=math.sqrt(sum(d * d for d in drift.values())) if len(drift) == 3 else math.nan,
-            max_true_tilt_deg=units.deg(float(truth.get("max_true_tilt_rad", math.nan))),
-            sim_s=float(log["t_s"][-1]) if len(log) else 0.0,
-            cpu_s=time.process_time() - t_cpu, log_path=kept)
+    keep = bool(cfg.logs_dir or cfg.log_path)  # a CSV only when asked for: else the log stays in memory
+    if cfg.log_path:
+        log_path = Path(cfg.log_path)
+    else:
+        log_path = Path(cfg.logs_dir or ".") / f"{cfg.mission.name}-{index:06d}-{controller}.csv"
+    meta = {"campaign": {"seed": cfg.seed, "index": index, "controller": controller,
+                         "draws": dict(draws), "factors": [f.flag() for f in cfg.factors]}}
+    common = dict(index=index, controller=controller, draws=tuple(sorted(draws.items())),
+                  uri=uri, params=params_name)
+    try:
+        result = fly_mission(cfg.mission, cfg.params[params_name], Path(params_name), uri=uri,
+                             mode=Mode(cfg.mode), controller=controller, log_path=log_path,
+                             console=quiet, meta=meta, log_file=keep)
+        log = read_flight_log(result.log_path) if result.log is None else result.log
+    except SafetyAbort as exc:  # refused before take-off (preflight no-go), as `cfctl fly` is
+        return FlightSummary(**common, outcome=Outcome.ABORTED.value, reason=str(exc),
+                             kind=reason_kind(Outcome.ABORTED.value, str(exc)), rows=0,
+                             max_tilt_deg=math.nan, cpu_s=time.process_time() - t_cpu)
+    except Exception as exc:  # noqa: BLE001 - one broken flight must not end the campaign
+        return FlightSummary(**common, outcome=Outcome.ERROR.value,
+                             reason=f"{type(exc).__name__}: {exc}", kind="error", rows=0,
+                             max_tilt_deg=math.nan, cpu_s=time.process_time() - t_cpu)
+    rep = analyse(log, band_pct=cfg.band_pct)
+    rows = log.mission_rows()
+    err2 = sum((log[f"{a}_m"][rows] - log[f"{a}_ref_m"][rows]) ** 2 for a in ("x", "y", "z"))
+    err2 = err2[np.isfinite(err2)]
+    kept = str(result.log_path) if keep else None
+    truth = truth_metrics(log)
+    drift = truth.get("estimate_drift_m", {})
+    return FlightSummary(
+        **common, outcome=result.outcome.value, reason=result.reason,
+        kind=reason_kind(result.outcome.value, result.reason), rows=result.rows,
+        max_tilt_deg=units.deg(result.max_tilt_rad), steps=rep.steps,
+        axis_rmse_m=tuple(sorted(rep.axis_rmse_m.items())),
+        rmse_m=float(np.sqrt(err2.mean())) if err2.size else math.nan,
+        max_error_m=float(np.sqrt(err2.max())) if err2.size else math.nan,
+        true_rmse_m=float(truth.get("true_rms_3d_m", math.nan)),
+        drift_m=math.sqrt(sum(d * d for d in drift.values())) if len(drift) == 3 else math.nan,
+        max_true_tilt_deg=units.deg(float(truth.get("max_true_tilt_rad", math.nan))),
+        sim_s=float(log["t_s"][-1]) if len(log) else 0.0,
+        cpu_s=time.process_time() - t_cpu, log_path=kept)
 
 
 @dataclass

@@ -39,7 +39,7 @@ from pathlib import Path
 from cfctl import units
 from cfctl.control.types import Measurement, Reference
 from cfctl.errors import CfctlError, InputError, LinkError, SafetyAbort
-from cfctl.flightlog import TRUTH_COLUMNS, FlightLogWriter, truth_row
+from cfctl.flightlog import TRUTH_COLUMNS, FlightLog, FlightLogRecorder, FlightLogWriter, truth_row
 from cfctl.link.base import (
     SUP_CAN_FLY,
     SUP_CRASHED,
@@ -185,6 +185,8 @@ class FlightResult:
     overruns: int = 0
     max_tilt_rad: float = 0.0
     details: dict[str, object] = field(default_factory=dict)
+    log: FlightLog | None = None
+    """The log itself when it was kept in memory (``log_file=False``); ``log_path`` then only names it."""
 
     @property
     def exit_code(self) -> int:
@@ -208,13 +210,18 @@ def tilt_rad(s: State) -> float:
 
 
 class FlightRunner:
-    """Fly one mission over one link; see the module docstring for the sequence."""
+    """Fly one mission over one link; see the module docstring for the sequence.
+
+    The log goes to the CSV ``log_path``; with ``log_file=False`` it is kept in memory instead
+    (`FlightLogRecorder`) and handed back as `FlightResult.log`, read as the CSV would read.
+    """
 
     def __init__(self, link: Link, mission: Mission, log_path: str | Path,
                  options: FlightOptions = FlightOptions(),
                  host_controller: HostController | None = None,
                  meta: dict[str, object] | None = None,
-                 on_tick: Callable[[FlightSnapshot], None] | None = None):
+                 on_tick: Callable[[FlightSnapshot], None] | None = None,
+                 log_file: bool = True):
         if options.mode is Mode.HOST and host_controller is None:
             raise InputError("--mode", "host", "host mode needs a position controller")
         self.link = link
@@ -252,7 +259,8 @@ class FlightRunner:
         })
         if hasattr(link, "sitl_options"):  # the simulated vehicle: its profile and every option
             meta["sitl"] = link.sitl_options()
-        self.log = FlightLogWriter(log_path, extra_columns=diag_cols, meta=meta)
+        log_class = FlightLogWriter if log_file else FlightLogRecorder
+        self.log = log_class(log_path, extra_columns=diag_cols, meta=meta)
 
     # --- helpers ------------------------------------------------------------------------------
 
@@ -565,7 +573,9 @@ class FlightRunner:
         self.log.close(outcome.value, reason=reason, overruns=self._overruns,
                        stop_setpoints_sent=self._stops_sent,
                        max_tilt_deg=units.deg(self._max_tilt), link=_health_dict(self.link))
-        return FlightResult(outcome, reason, self.log.path, self.log.rows, self._overruns, self._max_tilt)
+        kept = self.log.flight_log() if isinstance(self.log, FlightLogRecorder) else None
+        return FlightResult(outcome, reason, self.log.path, self.log.rows, self._overruns, self._max_tilt,
+                            log=kept)
 
     def _close_after_error(self, reason: str) -> None:
         """Record the error in the sidecar; a sidecar that cannot be written must not hide it."""

@@ -6,6 +6,10 @@ back to the last whole row and raises `LogWriteError` naming the file and the ca
 on disk is ever partial. The sidecar is written when the log opens (outcome ``running``, with
 room reserved for the final version) and replaced atomically when it closes with the outcome; if
 the disk is full by then, the final sidecar is written into the reserved room instead.
+
+`FlightLogRecorder` keeps a log in memory instead, for callers that only analyse it (a campaign
+flight whose CSV nobody asked for): it hands back the `FlightLog` that `read_flight_log` would
+read from the CSV of the same rows, without formatting or parsing the text.
 """
 
 from __future__ import annotations
@@ -132,18 +136,37 @@ class _Line:
         self.text += s
 
 
+def log_columns(extra_columns: Sequence[str]) -> tuple[str, ...]:
+    """`CORE_COLUMNS`, then the extra ones not among them, in order."""
+    return tuple(CORE_COLUMNS) + tuple(c for c in extra_columns if c not in CORE_COLUMNS)
+
+
+def opening_meta(meta: Mapping[str, object] | None, columns: Sequence[str]) -> dict[str, object]:
+    """The sidecar of a log that has just opened: ``meta``, start time, versions, columns."""
+    out: dict[str, object] = dict(meta or {})
+    out.setdefault("started_utc", datetime.now(timezone.utc).isoformat(timespec="seconds"))
+    out.setdefault("versions", software_versions())
+    out["outcome"] = "running"
+    out["columns"] = list(columns)
+    return out
+
+
+def closing_meta(meta: dict[str, object], outcome: str, rows: int, details: Mapping[str, object]) -> None:
+    """Record in ``meta`` how the flight ended."""
+    meta["outcome"] = outcome
+    meta["ended_utc"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    meta["rows"] = rows
+    meta.update(details)
+
+
 class FlightLogWriter:
     """Write rows to ``path`` (CSV) and the sidecar next to it."""
 
     def __init__(self, path: str | Path, extra_columns: Sequence[str] = (),
                  meta: Mapping[str, object] | None = None):
         self.path = Path(path)
-        self.columns = tuple(CORE_COLUMNS) + tuple(c for c in extra_columns if c not in CORE_COLUMNS)
-        self.meta: dict[str, object] = dict(meta or {})
-        self.meta.setdefault("started_utc", datetime.now(timezone.utc).isoformat(timespec="seconds"))
-        self.meta.setdefault("versions", software_versions())
-        self.meta["outcome"] = "running"
-        self.meta["columns"] = list(self.columns)
+        self.columns = log_columns(extra_columns)
+        self.meta = opening_meta(meta, self.columns)
         self.rows = 0
         self._index = {c: i for i, c in enumerate(self.columns)}
         self._blank = [""] * len(self.columns)
@@ -235,10 +258,7 @@ class FlightLogWriter:
                 pass  # the rows are in the kernel already; fsync is best effort
             self._file.close()
         self.closed = True
-        self.meta["outcome"] = outcome
-        self.meta["ended_utc"] = datetime.now(timezone.utc).isoformat(timespec="seconds")
-        self.meta["rows"] = self.rows
-        self.meta.update(details)
+        closing_meta(self.meta, outcome, self.rows, details)
         self._write_meta()
 
     def _write_meta(self, reserve: bool = False) -> None:
@@ -279,6 +299,88 @@ class FlightLogWriter:
     def __exit__(self, exc_type, exc, tb) -> None:
         if not self.closed:
             self.close("error" if exc_type else "completed")
+
+
+class FlightLogRecorder:
+    """A flight log in memory, with `FlightLogWriter`'s interface (``write``, ``close``, ``rows``,
+    ``meta``); `flight_log` gives what `read_flight_log` would read from the CSV the writer makes
+    of the same rows: every cell is the number (or text) its CSV text reads back as. ``path`` only
+    names the log (in reports)."""
+
+    def __init__(self, path: str | Path, extra_columns: Sequence[str] = (),
+                 meta: Mapping[str, object] | None = None):
+        self.path = Path(path)
+        self.columns = log_columns(extra_columns)
+        self.meta = opening_meta(meta, self.columns)
+        self.rows = 0
+        self.closed = False
+        self._known = frozenset(self.columns)
+        self._rows: list[Mapping[str, object]] = []
+
+    def write(self, row: Mapping[str, object]) -> None:
+        """Keep one row (missing columns read back empty; unknown keys are an error)."""
+        if self.closed:
+            raise LogWriteError(f"flight log {self.path}: already closed")
+        unknown = row.keys() - self._known
+        if unknown:
+            raise KeyError(sorted(unknown)[0])
+        self._rows.append(dict(row))
+        self.rows += 1
+
+    def close(self, outcome: str, **details: object) -> None:
+        self.closed = True
+        closing_meta(self.meta, outcome, self.rows, details)
+
+    def flight_log(self) -> FlightLog:
+        """The log as `read_flight_log` reads it back (columns and sidecar)."""
+        cols: dict[str, np.ndarray] = {}
+        for name in self.columns:
+            values = [r.get(name, "") for r in self._rows]
+            if name in TEXT_COLUMNS:
+                cols[name] = np.asarray([_read_text(v) for v in values], dtype=object)
+            elif name in TIME_COLUMNS:
+                cols[name] = np.asarray([_read_time(v) for v in values], dtype=float)
+            elif all(type(v) is float for v in values):  # the usual column: floats read back exactly
+                cols[name] = np.asarray(values, dtype=float)
+            else:
+                cols[name] = np.asarray([_read_number(name, v) for v in values], dtype=float)
+        return FlightLog(self.path, cols, _plain(self.meta))  # type: ignore[arg-type]
+
+    def __enter__(self) -> FlightLogRecorder:
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if not self.closed:
+            self.close("error" if exc_type else "completed")
+
+
+def _cell_text(v: object) -> str:
+    """The text `FlightLogWriter.write` puts in a cell for ``v``."""
+    c = _cell(v)
+    return c if type(c) is str else str(c)
+
+
+def _read_text(v: object) -> str:
+    return _cell_text(v)
+
+
+def _read_time(v: object) -> float:
+    if isinstance(v, (float, np.floating)) and v == v:
+        return round(float(v), TIME_DECIMALS)
+    return _read_number("t_s", v)
+
+
+def _read_number(column: str, v: object) -> float:
+    """What `read_flight_log` makes of the cell ``v`` is written as (NaN for an empty one)."""
+    if type(v) is float:
+        return v
+    text = _cell_text(v)
+    if text == "":
+        return math.nan
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(column, text[:40], "is not a number: the CSV would not read back") from None
 
 
 def _plain(obj: object) -> object:

@@ -127,12 +127,13 @@ def fly_mission(mission: Mission, params, params_path: Path, *, uri: str, mode: 
                 controller: str, log_path: Path, rate_hz: float | None = None,
                 link_timeout_s: float = 0.5, console: Console | None = None, live: bool = False,
                 meta: dict | None = None, preflight: bool = True,
-                notes: list[str] | None = None) -> FlightResult:
+                notes: list[str] | None = None, log_file: bool = True) -> FlightResult:
     """One flight exactly as ``cfctl fly`` flies it (`cfctl.campaign` flies each draw with it).
 
     ``params`` are the loaded controller parameters from ``params_path``; ``meta`` is added to
     the sidecar; ``preflight`` runs `cfctl preflight`'s go/no-go first; ``notes`` (warnings
-    gathered while validating) are printed once everything is checked. Every input is checked
+    gathered while validating) are printed once everything is checked; ``log_file=False`` keeps
+    the log in memory (`FlightResult.log`) instead of writing ``log_path``. Every input is checked
     before anything is printed or opened. Returns the runner's `FlightResult`.
     """
     from cfctl.controllers import make_host_controller, params_summary
@@ -161,7 +162,7 @@ def fly_mission(mission: Mission, params, params_path: Path, *, uri: str, mode: 
             check_firmware_gains(link, params, params_path)
         runner = FlightRunner(link, mission, log_path, options, host,
                               meta={"params": {"path": str(params_path), "values": params_summary(params)},
-                                    **(meta or {})})
+                                    **(meta or {})}, log_file=log_file)
         if live:
             from cfctl.live import LiveView
 

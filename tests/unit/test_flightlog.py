@@ -1,9 +1,10 @@
 import csv
 
+import numpy as np
 import pytest
 import yaml
 
-from cfctl.flightlog import CORE_COLUMNS, FlightLogWriter, meta_path_for, read_flight_log
+from cfctl.flightlog import CORE_COLUMNS, FlightLogRecorder, FlightLogWriter, meta_path_for, read_flight_log
 
 DESIGN_COLUMNS = ("t_s, x_m, y_m, z_m, vx_mps, vy_mps, vz_mps, roll_rad, pitch_rad, yaw_rad, "
                   "x_ref_m, y_ref_m, z_ref_m, yaw_ref_rad, cmd_roll_rad, cmd_pitch_rad, "
@@ -74,3 +75,63 @@ def test_sidecar_records_the_installed_cflib_version(tmp_path):
     log.close("completed")
     versions = yaml.safe_load(meta_path_for(tmp_path / "f.csv").read_text())["versions"]
     assert versions["cflib"] == version("cflib") != "unknown"
+
+
+def _same_log(a, b) -> None:
+    assert list(a.columns) == list(b.columns)
+    for name in a.columns:
+        x, y = a[name], b[name]
+        assert x.dtype == y.dtype, name
+        if x.dtype == object:
+            assert list(x) == list(y), name
+        else:
+            assert np.array_equal(x, y, equal_nan=True), name
+            assert np.array_equal(np.signbit(x), np.signbit(y)), name  # −0.0 stays −0.0
+
+
+def test_the_memory_log_reads_as_the_csv_of_the_same_rows(tmp_path):
+    """Every kind of cell the runner can hand over: exact floats, ±0, ±inf, NaN, ints, bools,
+    numpy scalars, text that the csv module quotes, missing cells, tick times with float noise."""
+    rows = [
+        {"t_s": 0.29000000000000004, "phase": "takeoff", "x_m": 0.1 + 0.2, "y_m": -0.0,
+         "z_m": float("inf"), "vx_mps": float("nan"), "supervisor_info": 7, "m1_cmd": True,
+         "m2_cmd": np.float32(0.1), "m3_cmd": np.int64(65535), "vbat_v": np.float64(3.7),
+         "d1x_hat_mps2": 1e-300},
+        {"t_s": 1, "phase": 'a "quoted", phase\n', "x_m": -float("inf"), "roll_rad": 5e-324},
+        {"t_s": float("nan"), "phase": "mission"},
+    ]
+    extra = ["d1x_hat_mps2", "s1x"]
+    meta = {"mission": {"name": "m", "path": "m.yaml"}, "uri": "sitl://", "values": (1.5, 2)}
+    with FlightLogWriter(tmp_path / "f.csv", extra_columns=extra, meta=meta) as w:
+        for r in rows:
+            w.write(r)
+    with FlightLogRecorder(tmp_path / "f.csv", extra_columns=extra, meta=meta) as m:
+        for r in rows:
+            m.write(r)
+    disk, memory = read_flight_log(tmp_path / "f.csv"), m.flight_log()
+    _same_log(disk, memory)
+    assert memory.meta["uri"] == disk.meta["uri"] and memory.meta["values"] == disk.meta["values"]
+    assert memory.meta["outcome"] == disk.meta["outcome"] == "completed"
+    assert memory.meta["rows"] == disk.meta["rows"] == 3
+    with pytest.raises(KeyError):
+        FlightLogRecorder(tmp_path / "g.csv").write({"no_such_column": 1.0})
+
+
+def test_a_flight_kept_in_memory_is_the_flight_written_to_disk(tmp_path):
+    from cfctl.controllers import load_controller_params, make_host_controller
+    from cfctl.flight import FlightOptions, FlightRunner
+    from cfctl.mission import load_mission
+    from sitl.link import SitlLink
+
+    params = load_controller_params("firmware_params/paper.yaml")
+    mission = load_mission("missions/paper_step.yaml")
+    logs = []
+    for log_file in (True, False):
+        link = SitlLink("sitl://?seed=2")
+        res = FlightRunner(link, mission, tmp_path / "flight.csv", FlightOptions(),
+                           make_host_controller("ftsmc", params), log_file=log_file).run()
+        link.close()
+        assert res.exit_code == 0
+        logs.append(read_flight_log(res.log_path) if log_file else res.log)
+    assert len(logs[0]) > 2000
+    _same_log(*logs)
