@@ -38,9 +38,10 @@ class FlowParams:
     """White noise σ [counts] (FW assumes ``motion.flowStdFixed`` = 2.0; real sensor unconfirmed)."""
     scale_error: float = 0.0
     """Relative scale error s: counts = (1 + s) × model (0 = perfectly calibrated)."""
-    min_height_m: float = 0.0
-    """Below this height the motion register reports no motion. The PMW3901 datasheet gives an
-    80 mm minimum focus distance, yet a deck resting on the floor reports (zero) motion: 0 by default."""
+    min_height_m: float = 0.08
+    """Below this height, in the air, the motion register reports no motion: the PMW3901's
+    working range starts at its 80 mm minimum focus distance (datasheet). A deck resting on the
+    floor sees a still image and reports zero motion."""
     max_height_m: float = float("inf")
     """Above this height the motion register reports no motion (datasheet: no upper limit)."""
 
@@ -78,7 +79,7 @@ class FlowSensor:
              on_ground: bool) -> bool:
         """One 10 ms read. Returns True when the firmware would push the sample to the estimator."""
         p = self.params
-        if not p.min_height_m <= h <= p.max_height_m:
+        if not (on_ground or p.min_height_m <= h) or h > p.max_height_m:
             self.motion = 0
             self.delta_x = self.delta_y = 0
             return False

@@ -125,15 +125,17 @@ def test_hover_estimate_error_statistics_over_seeds():
 def test_xy_drift_follows_the_flow_scale_error(scale):
     """A sensor that reads (1 + s) × the true flow makes the estimator see (1 + s) × the distance
     flown; the controller brings the *estimate* to the target, so the true position falls short by
-    d·s/(1 + s) (sign included). Noise off to isolate the effect."""
+    d·s/(1 + s) (sign included). Noise off to isolate the effect; read 4 s after the step: a
+    noise-free sensor's integer counts then hide any motion under half a count (≈ 5 cm/s at
+    0.5 m), so in a long hover the true position wanders unseen."""
     d = 1.0
     link = SitlLink(f"{KALMAN}&flow_noise=0&imu_noise=0&range_noise=0&flow_scale={scale}")
     e, b = link.vehicle.estimator, link.vehicle.body
-    for k in range(1000):
+    for k in range(700):
         t = k * 0.01
         link.send_position(d if t >= 3.0 else 0.0, 0.0, 0.5, 0.0)
         link.sleep_until(t + 0.01)
-    assert e.x == pytest.approx(d, abs=0.02)
+    assert e.x == pytest.approx(d, abs=0.05)  # the estimate has reached the target
     expected = -d * scale / (1.0 + scale)
     assert b.x - e.x == pytest.approx(expected, abs=0.25 * abs(expected))
 
@@ -220,3 +222,31 @@ def test_cflib_reset_estimator_then_fly_on_the_estimate():
             assert vehicle.body.z == pytest.approx(0.4, abs=0.05)
         finally:
             scf.close_link()
+
+
+@pytest.mark.parametrize("seed", [1, 4, 7])
+def test_a_flow_deck_take_off_stays_level(seed):
+    """The high-level commander's take-off to 0.25 m on the Flow-deck vehicle (Kalman, radio,
+    motor lags): a CF2.0 lifts off level. Through the first 80 mm the PMW3901 is below its focus
+    distance and reports no motion, so the estimate coasts on the IMU; a flow model fed the true
+    millimetre heights of lift-off would report 50× the motion the Kalman's 0.1 m floor predicts
+    and tip the vehicle 20–25°."""
+    link = SitlLink(f"sitl://?profile=flowdeck&seed={seed}")
+    v = link.vehicle
+    link.arm(True)
+    t = 0.0
+    while not v.supervisor.can_fly and t < 2.0:  # arming passes through the pre-flight checks
+        t += 0.01
+        link.sleep_until(t)
+    link.sleep_until(t + 0.1)
+    link.takeoff(0.25, 2.0)
+    tilt, t = 0.0, t + 0.1
+    end = t + 3.0
+    while t < end:
+        t += 0.01
+        link.sleep_until(t)
+        b = v.body
+        tilt = max(tilt, math.degrees(math.acos(max(-1.0, min(1.0, math.cos(b.ph) * math.cos(b.th))))))
+    link.close()
+    assert v.body.z > 0.2
+    assert tilt < 5.0

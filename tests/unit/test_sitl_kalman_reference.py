@@ -86,7 +86,9 @@ def _truth(body: _TrueBody, t: float) -> tuple[float, float, float]:
 def _fly(seed: int, extpos: ExtPosParams | None, imu: ImuParams) -> np.ndarray:
     body = _TrueBody()
     _truth(body, 0.0)
-    est = KalmanEstimator(body, G, seed, imu, FlowParams(), RangeParams(), extpos)  # type: ignore[arg-type]
+    # recorded when the flow sensor reported motion down to the floor (now it does from 80 mm)
+    flow = FlowParams(min_height_m=0.0)
+    est = KalmanEstimator(body, G, seed, imu, flow, RangeParams(), extpos)  # type: ignore[arg-type]
     est.is_flying = lambda: not body.on_ground
     est.send_extpos = lambda pkt: est.enqueue_position(*struct.unpack("<fff", pkt))
     rows = []

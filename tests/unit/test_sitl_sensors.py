@@ -132,6 +132,20 @@ def test_flow_noise_outliers_and_height_limits():
     assert lim.read(0.1, 0.0, 0.0, 0.0, 1.0, 1.0, on_ground=False) and lim.motion == MOTION_VALID
 
 
+def test_flow_below_the_focus_distance_in_the_air_is_no_motion_but_a_resting_deck_sees_zero():
+    """The PMW3901 works from its 80 mm minimum focus distance (datasheet). Just after lift-off,
+    2 mm up at 3 cm/s, the pinhole model would give v/h = 15 rad/s, ≈ 73 counts against the ≈ 1.5
+    the Kalman predicts with its 0.1 m height floor: no sample must reach the estimator. A deck
+    resting on the floor sees a still image: zero motion, pushed."""
+    flow = FlowSensor(FlowParams(noise_counts=0.0), seed=0)
+    assert flow.params.min_height_m == 0.08
+    assert not flow.read(0.03, 0.0, 0.0, 0.0, 1.0, 0.002, on_ground=False) and flow.motion == 0
+    assert not flow.read(0.03, 0.0, 0.0, 0.0, 1.0, 0.079, on_ground=False)
+    assert flow.read(0.03, 0.0, 0.0, 0.0, 1.0, 0.081, on_ground=False) and flow.motion == MOTION_VALID
+    assert flow.read(0.0, 0.0, 0.0, 0.0, 1.0, 0.0, on_ground=True)
+    assert (flow.delta_x, flow.delta_y) == (0, 0)
+
+
 def test_range_noise_model_values():
     assert range_std_m(1.0) == pytest.approx(0.0025, rel=0.02)
     assert range_std_m(2.5) == pytest.approx(0.005)
