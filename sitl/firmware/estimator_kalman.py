@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import replace
 
 from sitl.dynamics import RigidBody
 from sitl.firmware.estimator import specific_force
@@ -122,6 +123,14 @@ class KalmanEstimator:
 
     def kalman_q(self, i: int) -> float:
         return self.core.q[i]
+
+    def set_kalman_param(self, field: str, value: float) -> None:
+        """A ``kalman.pN*``/``mN*`` write: the noise of the iterations so far is added with the old
+        constants (it is summed lazily), the filter goes on with the new ones."""
+        core = self.core
+        core.add_process_noise(self._t - self._noise_base)
+        self._noise_base = self._t
+        core.set_params(replace(core.params, **{field: value}))
 
     # --- the 1 ms tick ---------------------------------------------------------------------------
     def _init(self, t: int) -> None:

@@ -3,8 +3,9 @@
 * ``kalman.*`` (FW ``estimator_kalman.c``): logs ``stateX/Y/Z`` [m], ``statePX/PY/PZ`` [m/s, body],
   ``stateD0/D1/D2`` [rad], ``varX…varD2`` (covariance diagonal; what cflib's ``reset_estimator``
   watches), ``q0…q3`` (w, x, y, z); params ``resetEstimation`` (uint8, back to 0 once done),
-  ``initialX/Y/Z`` [m], ``initialYaw`` [rad], the noise parameters (read-only here: the filter
-  constants live in `sitl.firmware.kalman.KalmanParams`).
+  ``initialX/Y/Z`` [m], ``initialYaw`` [rad], the process-noise parameters ``pNAcc_xy``,
+  ``pNAcc_z``, ``pNVel``, ``pNPos``, ``pNAtt``, ``mNGyro_rollpitch``, ``mNGyro_yaw`` (writable, as
+  in the firmware; defaults in `sitl.firmware.kalman.KalmanParams`).
 * ``motion.*`` (FW ``flowdeck_v1v2.c``): ``motion`` (0xB0 = valid), ``deltaX/deltaY`` [counts],
   ``outlierCount``, ``std``; params ``disable``, ``adaptive``, ``flowStdFixed``.
 * ``range.zrange`` [mm] (FW ``zranger2.c``).
@@ -56,8 +57,9 @@ def register_estimator_tables(fw: Firmware) -> None:
                            ("pNVel", "proc_noise_vel"), ("pNPos", "proc_noise_pos"),
                            ("pNAtt", "proc_noise_att"), ("mNGyro_rollpitch", "meas_noise_gyro_rollpitch"),
                            ("mNGyro_yaw", "meas_noise_gyro_yaw")):
-            params.add("kalman", name, PARAM_FLOAT | core | PARAM_RONLY,
-                       (lambda a: lambda: getattr(kp, a))(attr))
+            params.add("kalman", name, PARAM_FLOAT | core,
+                       (lambda a: lambda: getattr(est.core.params, a))(attr),
+                       (lambda a: lambda v: est.set_kalman_param(a, float(v)))(attr))
     flow = getattr(est, "flow", None)
     zr = getattr(est, "zrange", None)
     log.add("motion", "motion", LOG_UINT8, lambda: flow.motion if flow is not None else 0)

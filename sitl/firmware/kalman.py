@@ -140,6 +140,20 @@ def _min_less_squares(d: list[float], v: list[float]) -> float:
                d5 - v5 * v5, d6 - v6 * v6, d7 - v7 * v7, d8 - v8 * v8)
 
 
+def process_noise_per_ms(p: KalmanParams) -> np.ndarray:
+    """The variance the firmware adds to each diagonal entry of P per 1 ms task iteration (FW
+    ``kalmanCoreAddProcessNoise`` with dt = 1 ms): position (a·dt² + v·dt + p)², velocity
+    (a·dt + v)², attitude (gyro noise·dt + att)², x, y, z, px, py, pz, d0, d1, d2."""
+    dt = 0.001
+    xy = (p.proc_noise_acc_xy * dt * dt + p.proc_noise_vel * dt + p.proc_noise_pos) ** 2
+    zz = (p.proc_noise_acc_z * dt * dt + p.proc_noise_vel * dt + p.proc_noise_pos) ** 2
+    vxy = (p.proc_noise_acc_xy * dt + p.proc_noise_vel) ** 2
+    vz = (p.proc_noise_acc_z * dt + p.proc_noise_vel) ** 2
+    arp = (p.meas_noise_gyro_rollpitch * dt + p.proc_noise_att) ** 2
+    ay = (p.meas_noise_gyro_yaw * dt + p.proc_noise_att) ** 2
+    return np.array([xy, xy, zz, vxy, vxy, vz, arp, arp, ay])
+
+
 class KalmanCore:
     """State, covariance and the filter steps. SI units, radians; ``reset`` before use.
 
@@ -147,15 +161,8 @@ class KalmanCore:
     scratch arrays: numpy's per-call overhead, not arithmetic, is the cost at this size)."""
 
     def __init__(self, params: KalmanParams | None = None) -> None:
-        self.params = p = params or KalmanParams()
-        dt = 0.001
-        xy = (p.proc_noise_acc_xy * dt * dt + p.proc_noise_vel * dt + p.proc_noise_pos) ** 2
-        zz = (p.proc_noise_acc_z * dt * dt + p.proc_noise_vel * dt + p.proc_noise_pos) ** 2
-        vxy = (p.proc_noise_acc_xy * dt + p.proc_noise_vel) ** 2
-        vz = (p.proc_noise_acc_z * dt + p.proc_noise_vel) ** 2
-        arp = (p.meas_noise_gyro_rollpitch * dt + p.proc_noise_att) ** 2
-        ay = (p.meas_noise_gyro_yaw * dt + p.proc_noise_att) ** 2
-        self.q_per_ms = np.array([xy, xy, zz, vxy, vxy, vz, arp, arp, ay])
+        self.params = params or KalmanParams()
+        self.q_per_ms = process_noise_per_ms(self.params)
         """Process noise added to diag(P) per 1 ms task iteration."""
         self._q_n: dict[int, np.ndarray] = {}
         """n·q_per_ms by n (a handful of distinct n occur)."""
@@ -188,6 +195,13 @@ class KalmanCore:
         self.q0 = (1.0, 0.0, 0.0, 0.0)
         self.updated = False
         self.reset()
+
+    def set_params(self, params: KalmanParams) -> None:
+        """New filter constants (the firmware's writable ``kalman.pN*``/``mN*``): the process
+        noise added from the next iteration on follows them."""
+        self.params = params
+        self.q_per_ms = process_noise_per_ms(params)
+        self._q_n.clear()
 
     def reset(self, x: float = 0.0, y: float = 0.0, z: float = 0.0, yaw: float = 0.0) -> None:
         """FW ``kalmanCoreInit``: position and yaw [m, rad] from ``kalman.initial*``, still and level."""

@@ -149,3 +149,27 @@ def test_external_position_reaches_the_kalman_through_port_6():
         link2.vehicle.router.receive(0x60, struct.pack("<fff", 1.2, 0.3, 0.0))
         link2.sleep_until((k + 1) * 0.01)
     assert (link2.vehicle.estimator.x, link2.vehicle.estimator.y) == pytest.approx((1.2, 0.3), abs=0.005)
+
+
+def test_process_noise_params_are_writable_and_act_as_the_firmware_adds_them():
+    """``kalman.pNAcc_xy`` (σ_a [m/s²]) adds (σ_a·dt)² to each velocity variance per 1 ms
+    iteration (FW ``kalmanCoreAddProcessNoise``): over 1 s without flow, varPX grows by
+    1000·((σ₁·1e-3)² − (0.5·1e-3)²) more than at the default 0.5, the rest of its growth (the
+    attitude's uncertainty through g) being the same."""
+    from sitl.link import SitlLink
+
+    def growth(value: float | None) -> float:
+        link = SitlLink("sitl://?profile=flowdeck&flowdeck=0&seed=1")
+        v = link.vehicle
+        if value is not None:
+            v.params.set("kalman.pNAcc_xy", value)
+            assert v.params.get("kalman.pNAcc_xy") == pytest.approx(value)
+        link.sleep_until(0.5)
+        a = v.log.get("kalman.varPX")
+        link.sleep_until(1.5)
+        return v.log.get("kalman.varPX") - a
+
+    base = growth(None)
+    for value in (1.0, 0.0):
+        expected = 1000.0 * ((value * 1e-3) ** 2 - (0.5e-3) ** 2)
+        assert growth(value) - base == pytest.approx(expected, rel=0.05)
