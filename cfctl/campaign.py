@@ -265,7 +265,7 @@ class FlightSummary:
     drift_m: float = math.nan
     """‖p − p_true‖ at the last mission row [m]: how far the estimate ended from the vehicle."""
     max_true_tilt_deg: float = math.nan
-    """Largest true tilt over the mission [deg]."""
+    """Largest true tilt over the flight [deg] (every row, as ``max_tilt_deg`` of the estimate)."""
     sim_s: float = 0.0
     """Simulated seconds of the flight (last log time)."""
     cpu_s: float = 0.0
@@ -296,7 +296,7 @@ def run_flight(cfg: CampaignConfig, index: int, controller: str) -> FlightSummar
     from cfctl.commands.fly import fly_mission
     from cfctl.flightlog import read_flight_log
     from cfctl.report import analyse
-    from cfctl.sim_flight import truth_metrics
+    from cfctl.sim_flight import max_true_tilt_rad, truth_metrics
 
     t_cpu = time.process_time()
     draws = draws_for(cfg, index)
@@ -341,7 +341,7 @@ def run_flight(cfg: CampaignConfig, index: int, controller: str) -> FlightSummar
         max_error_m=float(np.sqrt(err2.max())) if err2.size else math.nan,
         true_rmse_m=float(truth.get("true_rms_3d_m", math.nan)),
         drift_m=math.sqrt(sum(d * d for d in drift.values())) if len(drift) == 3 else math.nan,
-        max_true_tilt_deg=units.deg(float(truth.get("max_true_tilt_rad", math.nan))),
+        max_true_tilt_deg=units.deg(max_true_tilt_rad(log, np.arange(len(log)))) if truth else math.nan,
         sim_s=float(log["t_s"][-1]) if len(log) else 0.0,
         cpu_s=time.process_time() - t_cpu, log_path=kept)
 

@@ -67,9 +67,10 @@ def true_view(log: FlightLog) -> FlightLog:
     return FlightLog(log.path, cols, log.meta)
 
 
-def max_true_tilt_rad(log: FlightLog) -> float:
-    """Largest angle between the true body z axis and the vertical over the mission [rad]."""
-    rows = log.mission_rows()
+def max_true_tilt_rad(log: FlightLog, rows: np.ndarray | None = None) -> float:
+    """Largest angle between the true body z axis and the vertical over ``rows`` (default: the
+    mission's) [rad]."""
+    rows = log.mission_rows() if rows is None else rows
     c = np.cos(log["roll_true_rad"][rows]) * np.cos(log["pitch_true_rad"][rows])
     c = c[np.isfinite(c)]
     return float(np.arccos(np.clip(c, -1.0, 1.0)).max()) if c.size else math.nan
