@@ -159,8 +159,9 @@ def closing_meta(meta: dict[str, object], outcome: str, rows: int, details: Mapp
     meta.update(details)
 
 
-class FlightLogWriter:
-    """Write rows to ``path`` (CSV) and the sidecar next to it."""
+class _FlightLogSink:
+    """What the runner writes a flight log through: ``columns``, ``meta``, ``rows``, ``closed``,
+    ``write(row)``, ``close(outcome, **details)``; as a context manager it closes on exit."""
 
     def __init__(self, path: str | Path, extra_columns: Sequence[str] = (),
                  meta: Mapping[str, object] | None = None):
@@ -168,10 +169,28 @@ class FlightLogWriter:
         self.columns = log_columns(extra_columns)
         self.meta = opening_meta(meta, self.columns)
         self.rows = 0
+        self.closed = False
+
+    def close(self, outcome: str, **details: object) -> None:
+        raise NotImplementedError
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if not self.closed:
+            self.close("error" if exc_type else "completed")
+
+
+class FlightLogWriter(_FlightLogSink):
+    """Write rows to ``path`` (CSV) and the sidecar next to it."""
+
+    def __init__(self, path: str | Path, extra_columns: Sequence[str] = (),
+                 meta: Mapping[str, object] | None = None):
+        super().__init__(path, extra_columns, meta)
         self._index = {c: i for i, c in enumerate(self.columns)}
         self._blank = [""] * len(self.columns)
         self._time_cells = tuple((c, self._index[c]) for c in TIME_COLUMNS if c in self._index)
-        self.closed = False
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._file: io.RawIOBase = open(self.path, "wb", buffering=0)  # noqa: SIM115 - kept open
@@ -293,15 +312,8 @@ class FlightLogWriter:
             raise LogWriteError(f"sidecar {path}: cannot write: {exc.strerror or exc}",
                                 exc.strerror or str(exc)) from None
 
-    def __enter__(self) -> FlightLogWriter:
-        return self
 
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if not self.closed:
-            self.close("error" if exc_type else "completed")
-
-
-class FlightLogRecorder:
+class FlightLogRecorder(_FlightLogSink):
     """A flight log in memory, with `FlightLogWriter`'s interface (``write``, ``close``, ``rows``,
     ``meta``); `flight_log` gives what `read_flight_log` would read from the CSV the writer makes
     of the same rows: every cell is the number (or text) its CSV text reads back as. ``path`` only
@@ -309,11 +321,7 @@ class FlightLogRecorder:
 
     def __init__(self, path: str | Path, extra_columns: Sequence[str] = (),
                  meta: Mapping[str, object] | None = None):
-        self.path = Path(path)
-        self.columns = log_columns(extra_columns)
-        self.meta = opening_meta(meta, self.columns)
-        self.rows = 0
-        self.closed = False
+        super().__init__(path, extra_columns, meta)
         self._known = frozenset(self.columns)
         self._rows: list[Mapping[str, object]] = []
 
@@ -345,13 +353,6 @@ class FlightLogRecorder:
             else:
                 cols[name] = np.asarray([_read_number(name, v) for v in values], dtype=float)
         return FlightLog(self.path, cols, _plain(self.meta))  # type: ignore[arg-type]
-
-    def __enter__(self) -> FlightLogRecorder:
-        return self
-
-    def __exit__(self, exc_type, exc, tb) -> None:
-        if not self.closed:
-            self.close("error" if exc_type else "completed")
 
 
 def _cell_text(v: object) -> str:
