@@ -47,8 +47,8 @@ from cfctl.mission import load_mission  # noqa: E402
 
 MISSION = ROOT / "missions" / "paper_step.yaml"
 PARAMS = ROOT / "firmware_params" / "paper.yaml"
-FACTORS = ("mass=0.027..0.033", "tau=0.05..0.09", "soc=0.5..1", "r_int=0.1..0.2", "latency_ms=0..10",
-           "noise=0..1", "disturbance=none,gust")
+FACTORS = ("mass=0.027..0.033", "tau=0.05..0.09", "soc=0.5..1", "r_int=0.1..0.2", "radio_latency_ms=2..10",
+           "flow_noise=1..4", "disturbance=none,gust")
 
 
 def _config(n: int, seed: int) -> CampaignConfig:
@@ -65,6 +65,9 @@ def _figures(res) -> dict:
     s = res.summary()
     k = s["cost"]
     c = s["controllers"]["ftsmc"]
+    errors = [f for f in res.flights if f.outcome == "error"]
+    if errors:  # a broken flight costs nothing: its figures would be meaningless
+        raise SystemExit(f"{len(errors)} flights raised, e.g. #{errors[0].index}: {errors[0].reason}")
     return {"flights": k["flights"], "wall_s": res.wall_s, "workers": k["workers"],
             "cpu_s_per_flight": k["cpu_s_per_flight"], "sim_s_per_flight": k["sim_s_per_flight"],
             "realtime_factor_per_core": k["realtime_factor_per_core"],
@@ -75,8 +78,9 @@ def _figures(res) -> dict:
 def bench_per_flight(pairs: int = 3) -> dict:
     """CPU seconds of one flight in this process, interleaved so the load is the same for all:
     a plain ``cfctl fly missions/paper_step.yaml`` (default ``sitl://``, CSV, no report), a
-    campaign flight with nothing varied (`run_flight`: the fly plus reading and reporting its
-    log) and a campaign flight with `FACTORS` drawn (noise, gusts, latency cost the SITL more).
+    campaign flight with nothing varied (`run_flight`: the fly plus the report of its log, kept in
+    memory) and a campaign flight with `FACTORS` drawn (flow noise, gusts, radio latency cost the
+    SITL more).
     Medians over ``pairs`` rounds."""
     import statistics
     import tempfile
@@ -100,6 +104,8 @@ def bench_per_flight(pairs: int = 3) -> dict:
             t0 = time.process_time()
             f = run_flight(cfg, i, "ftsmc")
             times[key].append(time.process_time() - t0)
+            if f.outcome == "error":
+                raise SystemExit(f"{key} #{i} raised: {f.reason}")
             sim = f.sim_s
     out = {k: statistics.median(v) for k, v in times.items()}
     out["sim_s"] = sim

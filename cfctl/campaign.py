@@ -103,7 +103,7 @@ def _option_default(name: str) -> object:
 
 def parse_factor(text: str) -> Factor:
     """``NAME=LO..HI`` or ``NAME=A,B,C`` → `Factor`; bad input → `InputError` naming ``--vary``."""
-    from sitl.config import OPTIONS, SitlConfig
+    from sitl.config import OPTIONS, SENSOR_OPTIONS, SitlConfig
 
     name, eq, spec = text.partition("=")
     name = name.strip()
@@ -119,7 +119,12 @@ def parse_factor(text: str) -> Factor:
         raise InputError("--vary", name, f"unknown factor; valid: {', '.join(valid)}")
 
     def check(value: object) -> None:
-        SitlConfig.from_options({name: value}, source=f"--vary {name}")
+        # the value alone, on the estimator it acts on; whether it acts on the vehicle the base
+        # URI names is `check_flight_options`'s question
+        alone: dict[str, object] = {name: value}
+        if name in SENSOR_OPTIONS:
+            alone["estimator"] = "kalman"
+        SitlConfig.from_options(alone, source=f"--vary {name}")
 
     if ".." in spec:
         lo_s, _, hi_s = spec.partition("..")
@@ -506,6 +511,31 @@ def _sensitivity(flights: list[FlightSummary], factors: tuple[Factor, ...]) -> d
     return out
 
 
+def check_flight_options(cfg: CampaignConfig) -> None:
+    """The flights' options must act on the vehicle the base URI names (e.g. ``noise`` needs the
+    perfect estimate, ``flow_noise`` the Kalman) and fit together (e.g. the radio's jitter is at
+    most its latency): the first flight's options, and those with each factor at each end of its
+    range or at each of its values, are checked as `cfctl fly` checks them, before anything flies.
+    A bad combination is an `InputError` naming ``--vary`` (or ``--uri`` when the base alone is
+    bad)."""
+    from cfctl.commands.fly import sitl_flight_uri
+
+    first = draws_for(cfg, cfg.first_index)
+    variants: list[tuple[str, dict[str, object]]] = [("", first)]
+    for f in cfg.factors:
+        if f.name == PARAMS_FACTOR:
+            continue
+        ends = ((int(f.lo), int(f.hi)) if f.integer else (f.lo, f.hi)) if f.numeric else f.values
+        variants += [(f"{f.name}={v}", {**first, f.name: v}) for v in ends]
+    varied = {f.name for f in cfg.factors}
+    for which, draws in variants:
+        try:
+            sitl_flight_uri(flight_uri(cfg, draws), cfg.mission)
+        except InputError as exc:
+            where = f"--vary {which}" if which else "--vary" if exc.field in varied else "--uri"
+            raise InputError(where, exc.field, f"{exc.reason} (base {cfg.base_uri})") from None
+
+
 def run_campaign(cfg: CampaignConfig, engine: EngineOptions | None = None,
                  progress: Callable[[int, int], None] | None = None) -> CampaignResult:
     """Fly every flight of ``cfg`` on ``engine`` (default: this machine's processes, all cores);
@@ -513,6 +543,7 @@ def run_campaign(cfg: CampaignConfig, engine: EngineOptions | None = None,
     engine = engine or EngineOptions()
     if cfg.n < 1:
         raise InputError("--n", str(cfg.n), "must be ≥ 1")
+    check_flight_options(cfg)
     tasks = [(i, c) for i in cfg.indices for c in cfg.controllers]
     run = run_tasks(run_flight, cfg, tasks, engine, progress=progress)
     return CampaignResult(cfg, run.results, run.wall_s, run.workers, run.engine, run.scheduler)

@@ -6,6 +6,7 @@ import argparse
 import csv
 import json
 import math
+from dataclasses import replace
 from pathlib import Path
 
 from rich.console import Console
@@ -18,6 +19,7 @@ from cfctl.campaign import (
     PARAMS_FACTOR,
     CampaignConfig,
     CampaignResult,
+    check_flight_options,
     parse_factor,
 )
 from cfctl.commands.engine_args import add_engine_arguments, engine_options, print_summary, progress_bar
@@ -83,19 +85,21 @@ def build_config(args: argparse.Namespace) -> CampaignConfig:
         if names.count(name) > 1:
             raise InputError("--vary", name, "factor given twice")
     default_path = str(Path(args.params) if args.params else default_params_path())
-    quiet = Console(stderr=True)
-    files = [default_path] + [v for f in factors if f.name == PARAMS_FACTOR for v in f.values]
-    params = {path: load_controller_params(path, console=quiet) for path in dict.fromkeys(files)}
     n, first = args.n, 0
     if args.index is not None:
         if args.index < 0:
             raise InputError("--index", str(args.index), "must be ≥ 0")
         n, first = 1, args.index
     controllers = CONTROLLERS if args.controller == "both" else (args.controller,)
-    return CampaignConfig(mission=mission, params=params, params_path=default_path, n=n,
-                          seed=args.seed, factors=factors, base_uri=args.uri, mode=args.mode,
-                          controllers=controllers, first_index=first, logs_dir=args.logs,
-                          log_path=args.log, band_pct=args.band_pct, rerun_flags=rerun_flags(args))
+    cfg = CampaignConfig(mission=mission, params={}, params_path=default_path, n=n,
+                         seed=args.seed, factors=factors, base_uri=args.uri, mode=args.mode,
+                         controllers=controllers, first_index=first, logs_dir=args.logs,
+                         log_path=args.log, band_pct=args.band_pct, rerun_flags=rerun_flags(args))
+    check_flight_options(cfg)  # before the parameter files print their notes
+    quiet = Console(stderr=True)
+    files = [default_path] + [v for f in factors if f.name == PARAMS_FACTOR for v in f.values]
+    params = {path: load_controller_params(path, console=quiet) for path in dict.fromkeys(files)}
+    return replace(cfg, params=params)
 
 
 def rerun_flags(args: argparse.Namespace) -> str:

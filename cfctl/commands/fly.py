@@ -73,6 +73,17 @@ def _sitl_uri(uri: str, mission: Mission) -> str:
     return base + ("?" + urlencode(opts) if opts else "")
 
 
+def sitl_flight_uri(uri: str, mission: Mission) -> tuple[str, str]:
+    """A ``sitl://`` URI as `cfctl fly` flies it: the mission's simulation settings folded in,
+    the onboard implementation taken out, every option checked (`InputError`). Returns (URI,
+    onboard implementation)."""
+    from sitl.config import SitlConfig
+
+    uri, onboard = _split_onboard(_sitl_uri(uri, mission))
+    SitlConfig.from_uri(uri)
+    return uri, onboard
+
+
 def _split_onboard(uri: str) -> tuple[str, str]:
     """Take ``onboard=python|c`` (the SITL's onboard FTSMC: Python reference or the exported C
     app compiled for the host) out of a ``sitl://`` URI; returns (URI, implementation)."""
@@ -143,10 +154,7 @@ def fly_mission(mission: Mission, params, params_path: Path, *, uri: str, mode: 
     uri = check_uri(uri)
     onboard = "python"
     if uri.startswith("sitl://"):
-        uri, onboard = _split_onboard(_sitl_uri(uri, mission))
-        from sitl.config import SitlConfig
-
-        SitlConfig.from_uri(uri)
+        uri, onboard = sitl_flight_uri(uri, mission)
     elif mission.spec.simulation.disturbance != "none" or mission.spec.simulation.initial_state:
         notes.append("the mission's simulation settings are ignored on real hardware")
     host = make_host_controller(controller, params) if mode is Mode.HOST else None

@@ -175,6 +175,9 @@ def test_integer_and_set_factors_draw_within_their_ranges():
     ("disturbance=none,tornado", "disturbance"),
     ("mass=-0.01..0.03", "must be > 0"),
     ("realtime=0..1", "unknown factor"),
+    ("noise=0..1", "estimator=truth only"),  # the default Flow-deck vehicle has no perfect estimate
+    ("flow_noise=-1..2", "flow_noise"),
+    ("radio_latency_ms=0..10", "radio_jitter_ms"),  # the profile's 2 ms jitter exceeds a 0 ms delay
 ])
 def test_bad_vary_is_one_line_exit_2(mission_path, capsys, vary, needle):
     assert main(["campaign", mission_path, "--n", "1", "--vary", vary]) == 2
@@ -242,6 +245,17 @@ def test_the_params_factor_flies_each_parameter_file(tmp_path, mission_path, cap
     assert set(per) == set(files) and sum(v["n"] for v in per.values()) == 4
     assert flown == {f for f in files if per[f]["n"]}
     assert main(["campaign", mission_path, "--vary", "params=firmware_params/nope.yaml"]) == 2
+
+
+def test_sensor_options_vary_on_the_flow_deck_vehicle_and_not_on_the_ideal_one(mission_path, capsys):
+    """Kalman-side factors (``flow_noise``, ``imu_noise`` …) act on the default vehicle; on
+    ``profile=ideal`` (the perfect estimate) they are refused before anything flies."""
+    s = _run_json(capsys, mission_path, "--n", "2", "--vary", "flow_noise=1..4", "--workers", "2")
+    c = s["controllers"]["ftsmc"]
+    assert c["completed"] == 2 and all(1.0 <= w["draws"]["flow_noise"] <= 4.0 for w in c["worst"])
+    assert main(["campaign", mission_path, "--n", "1", "--uri", IDEAL, "--vary", "flow_noise=1..4"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--vary" in err[0] and "needs estimator=kalman" in err[0], err
 
 
 def test_flights_are_judged_by_the_true_state_too(mission_path):
