@@ -49,6 +49,9 @@ def test_motion_commander_flight(scf):
         time.sleep(1.0)
         mc.forward(0.3, velocity=0.3)
         mc.left(0.2, velocity=0.3)
+        # left() returns when its velocity command ends; the stock velocity PID trails the
+        # command by ≈ 0.2–0.3 s, so the last centimetres are flown after it: let them be.
+        time.sleep(1.0)
         s = scf.vehicle.true_state()
         assert (s.x, s.y, s.z) == pytest.approx((0.3, 0.2, 0.4), abs=0.1)
     _assert_down(scf)
