@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import platform
 import statistics
 import subprocess
 import sys
@@ -64,3 +65,19 @@ def summary(base: list[dict], this: list[dict]) -> dict:
         out[k] = {"baseline": min(b), "this": min(t), "ratio_of_best": min(t) / min(b),
                   "median_pair_ratio": statistics.median(y / x for x, y in zip(b, t, strict=True))}
     return out
+
+
+def print_comparison(bench: str, rev: str, repeat: int, rows: dict, labels: tuple[tuple[str, str], ...],
+                     title: str, realtime: bool = False) -> None:
+    """`summary` rows as one JSON line on stdout and a table on stderr (``labels``: key, text);
+    ``realtime``: the figures are µs per simulated ms, so × real time is printed too."""
+    print(json.dumps({"bench": bench, "baseline_rev": rev, "repeat": repeat, "clock": "process_time",
+                      "us_per_sim_ms": rows, "python": platform.python_version(),
+                      "machine": platform.machine()}))
+    print(f"{title:34s} {rev[:12]:>10s} {'this tree':>10s} {'ratio':>7s} {'median pair ratio':>18s}",
+          file=sys.stderr)
+    for k, label in labels:
+        r = rows[k]
+        rate = (f"   (× real time {1e3 / r['baseline']:.1f} → {1e3 / r['this']:.1f})" if realtime else "")
+        print(f"{label:34s} {r['baseline']:10.2f} {r['this']:10.2f} {r['ratio_of_best']:7.2f} "
+              f"{r['median_pair_ratio']:18.2f}{rate}", file=sys.stderr)

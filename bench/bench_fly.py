@@ -224,22 +224,15 @@ ms], as run in either tree."""
 
 
 def compare_kalman(rev: str, repeat: int) -> int:
-    """``host`` and ``host_kalman`` of ``rev`` against this tree, same run."""
-    from baseline_rev import interleaved, summary
+    """``host``, ``host_kalman`` and ``host_flowdeck`` of ``rev`` against this tree, same run."""
+    from baseline_rev import interleaved, print_comparison, summary
 
     rows = summary(*interleaved(rev, KALMAN_ROWS, repeat))
-    print(json.dumps({"bench": "fly_kalman_vs_baseline", "baseline_rev": rev, "repeat": repeat,
-                      "clock": "process_time", "us_per_sim_ms": rows,
-                      "python": platform.python_version(), "machine": platform.machine()}))
-    print(f"{'flight (µs per simulated ms, best)':34s} {rev[:12]:>10s} {'this tree':>10s} {'ratio':>7s} "
-          f"{'median pair ratio':>18s}", file=sys.stderr)
-    for k, label in (("host", "host FTSMC, estimator=truth"),
-                     ("host_kalman", "host FTSMC, Kalman + Flow deck"),
-                     ("host_flowdeck", "host FTSMC, profile flowdeck")):
-        r = rows[k]
-        print(f"{label:34s} {r['baseline']:10.2f} {r['this']:10.2f} {r['ratio_of_best']:7.2f} "
-              f"{r['median_pair_ratio']:18.2f}   (× real time {1e3 / r['baseline']:.1f} → "
-              f"{1e3 / r['this']:.1f})", file=sys.stderr)
+    print_comparison("fly_kalman_vs_baseline", rev, repeat, rows,
+                     (("host", "host FTSMC, estimator=truth"),
+                      ("host_kalman", "host FTSMC, Kalman + Flow deck"),
+                      ("host_flowdeck", "host FTSMC, profile flowdeck")),
+                     "flight (µs per simulated ms, best)", realtime=True)
     return 0
 
 

@@ -120,7 +120,7 @@ ESTIMATOR_ROWS = (
 
 def compare_estimator(rev: str, repeat: int) -> int:
     """Estimator rows of ``rev`` against this tree, same run; JSON on stdout, table on stderr."""
-    from baseline_rev import interleaved, summary
+    from baseline_rev import interleaved, print_comparison, summary
 
     base, this = interleaved(rev, ESTIMATOR_ROWS, repeat)
     for r in base + this:
@@ -131,18 +131,12 @@ def compare_estimator(rev: str, repeat: int) -> int:
     for row in rows.values():
         row["baseline"] *= 1e6 / ms
         row["this"] *= 1e6 / ms
-    print(json.dumps({"bench": "sitl_estimator_vs_baseline", "baseline_rev": rev, "repeat": repeat,
-                      "clock": "process_time", "us_per_sim_ms": rows,
-                      "python": platform.python_version(), "machine": platform.machine()}))
-    print(f"{'µs per simulated ms (best)':34s} {rev[:12]:>10s} {'this tree':>10s} {'ratio':>7s} "
-          f"{'median pair ratio':>18s}", file=sys.stderr)
-    for k, label in (("link_kalman", "full flight, estimator=kalman"),
-                     ("vehicle_kalman", "vehicle, estimator=kalman"),
-                     ("estimator", "sensors + EKF (by difference)"),
-                     ("estimator_alone", "sensors + EKF alone (replayed)")):
-        r = rows[k]
-        print(f"{label:34s} {r['baseline']:10.2f} {r['this']:10.2f} {r['ratio_of_best']:7.2f} "
-              f"{r['median_pair_ratio']:18.2f}", file=sys.stderr)
+    print_comparison("sitl_estimator_vs_baseline", rev, repeat, rows,
+                     (("link_kalman", "full flight, estimator=kalman"),
+                      ("vehicle_kalman", "vehicle, estimator=kalman"),
+                      ("estimator", "sensors + EKF (by difference)"),
+                      ("estimator_alone", "sensors + EKF alone (replayed)")),
+                     "µs per simulated ms (best)")
     return 0
 
 
