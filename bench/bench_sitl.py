@@ -53,10 +53,13 @@ def steps(t: float) -> tuple[float, float, float]:
     return (1.0 if 5.0 <= t < 15.0 else 0.0, -1.0 if 10.0 <= t < 20.0 else 0.0, 0.25)
 
 
-KALMAN = "sitl://?estimator=kalman"
+TRUTH = "sitl://?profile=ideal"
+"""The perfect estimate, no radio (``sitl://`` before the Flow-deck vehicle became the default)."""
+KALMAN = "sitl://?profile=ideal&estimator=kalman"
+"""The same vehicle on the firmware's Kalman and the Flow deck: the difference is the estimator's."""
 
 
-def run_link(uri: str = "sitl://") -> tuple[float, float, dict]:
+def run_link(uri: str = TRUTH) -> tuple[float, float, dict]:
     link = SitlLink(uri)
     w0 = time.perf_counter()
     n = int(round(DURATION_S / DT_CMD))
@@ -71,7 +74,7 @@ def run_link(uri: str = "sitl://") -> tuple[float, float, dict]:
     return el, wall, {"final_x_m": s.x_m, "final_y_m": s.y_m, "final_z_m": s.z_m}
 
 
-def run_vehicle(uri: str = "sitl://") -> float:
+def run_vehicle(uri: str = TRUTH) -> float:
     v = VirtualCrazyflie(SitlConfig.from_uri(uri))
     n = int(round(DURATION_S / DT_CMD))
     packets = [bytes((7,)) + struct.pack("<ffff", *steps(k * DT_CMD), 0.0) for k in range(n)]

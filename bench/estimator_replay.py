@@ -29,7 +29,7 @@ class _Body:
     __slots__ = BODY
 
 
-def record_flight(steps, duration_s: float, uri: str = "sitl://?estimator=kalman") -> list[tuple]:
+def record_flight(steps, duration_s: float, uri: str = "sitl://?profile=ideal&estimator=kalman") -> list[tuple]:
     """Per tick: (body state tuple, isFlying, D1) of a vehicle flight of ``steps(t)`` setpoints."""
     v = VirtualCrazyflie(SitlConfig.from_uri(uri))
     est, body, ticks = v.estimator, v.body, []
