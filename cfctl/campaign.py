@@ -103,7 +103,7 @@ def _option_default(name: str) -> object:
 
 def parse_factor(text: str) -> Factor:
     """``NAME=LO..HI`` or ``NAME=A,B,C`` → `Factor`; bad input → `InputError` naming ``--vary``."""
-    from sitl.config import OPTIONS, SENSOR_OPTIONS, SitlConfig
+    from sitl.config import OPTIONS, convert_option
 
     name, eq, spec = text.partition("=")
     name = name.strip()
@@ -119,12 +119,9 @@ def parse_factor(text: str) -> Factor:
         raise InputError("--vary", name, f"unknown factor; valid: {', '.join(valid)}")
 
     def check(value: object) -> None:
-        # the value alone, on the estimator it acts on; whether it acts on the vehicle the base
-        # URI names is `check_flight_options`'s question
-        alone: dict[str, object] = {name: value}
-        if name in SENSOR_OPTIONS:
-            alone["estimator"] = "kalman"
-        SitlConfig.from_options(alone, source=f"--vary {name}")
+        # the value alone; whether it suits the vehicle the base URI names is
+        # `check_flight_options`'s question
+        convert_option(name, value, f"--vary {name}")
 
     if ".." in spec:
         lo_s, _, hi_s = spec.partition("..")

@@ -234,9 +234,9 @@ class FlightLogWriter(_FlightLogSink):
                 else:
                     out[index[k]] = str(c)
         for name, i in self._time_cells:
-            v = row.get(name)
-            if isinstance(v, (float, np.floating)) and v == v:
-                out[i] = repr(round(float(v), TIME_DECIMALS))
+            t = _rounded_time(row.get(name))
+            if t is not None:
+                out[i] = repr(t)
         self._append(",".join(out) + "\r\n" if plain else self._csv_line(out))
         self.rows += 1
 
@@ -345,7 +345,7 @@ class FlightLogRecorder(_FlightLogSink):
         for name in self.columns:
             values = [r.get(name, "") for r in self._rows]
             if name in TEXT_COLUMNS:
-                cols[name] = np.asarray([_read_text(v) for v in values], dtype=object)
+                cols[name] = np.asarray([_cell_text(v) for v in values], dtype=object)
             elif name in TIME_COLUMNS:
                 cols[name] = np.asarray([_read_time(v) for v in values], dtype=float)
             elif all(type(v) is float for v in values):  # the usual column: floats read back exactly
@@ -361,14 +361,17 @@ def _cell_text(v: object) -> str:
     return c if type(c) is str else str(c)
 
 
-def _read_text(v: object) -> str:
-    return _cell_text(v)
+def _rounded_time(v: object) -> float | None:
+    """A time cell's value as written: a finite-or-inf float rounded to ``TIME_DECIMALS``; None
+    for anything else (written as any other cell)."""
+    if isinstance(v, (float, np.floating)) and v == v:
+        return round(float(v), TIME_DECIMALS)
+    return None
 
 
 def _read_time(v: object) -> float:
-    if isinstance(v, (float, np.floating)) and v == v:
-        return round(float(v), TIME_DECIMALS)
-    return _read_number("t_s", v)
+    t = _rounded_time(v)
+    return _read_number("t_s", v) if t is None else t
 
 
 def _read_number(column: str, v: object) -> float:

@@ -120,14 +120,8 @@ class SitlConfig:
         model: dict[str, object] = {}
         radio: dict[str, object] = {}
         for key, raw in opts.items():
-            if key not in OPTIONS:
-                raise InputError(source, key, f"unknown sitl option; valid: {', '.join(sorted(OPTIONS))}")
-            target, name, conv, _ = OPTIONS[key]
-            try:
-                value = conv(raw)
-            except (TypeError, ValueError, OverflowError) as exc:
-                raise InputError(source, key, f"bad value {raw!r}: {exc}{_valid_text(key)}") from None
-            check_range(source, key, raw, value)
+            value = convert_option(key, raw, source)
+            target, name, _, _ = OPTIONS[key]
             {"model": model, "radio": radio}.get(target, top)[name] = value
         _apply_motor_options(opts, model, cfg.model)
         if "thrust_mode" in model and "firmware_prop" not in model and "prop" not in opts:
@@ -233,6 +227,22 @@ def _valid_text(key: str) -> str:
         return ""
     lo, hi, unit = RANGES[key]
     return f" (valid: [{lo:g}, {hi:g}]{' ' + unit if unit else ''})"
+
+
+def convert_option(key: str, raw: object, source: str) -> object:
+    """One option's value from its text (or value): its converter, then `check_range`; an
+    `InputError` naming ``source`` and the option otherwise. Whether the value fits the other
+    options (the estimator it acts on, the radio's jitter under its latency …) is
+    `SitlConfig.from_options`'s question."""
+    if key not in OPTIONS:
+        raise InputError(source, key, f"unknown sitl option; valid: {', '.join(sorted(OPTIONS))}")
+    conv = OPTIONS[key][2]
+    try:
+        value = conv(raw)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise InputError(source, key, f"bad value {raw!r}: {exc}{_valid_text(key)}") from None
+    check_range(source, key, raw, value)
+    return value
 
 
 def check_range(source: str, key: str, raw: object, value: object) -> None:
