@@ -92,6 +92,19 @@ def battery_trace(path: str, t: np.ndarray, vbat: np.ndarray, motor_thrust_n: np
     return VoltageTrace(path, grid, v, thrust, float(grid[i0]), float(np.mean(v[:i0])))
 
 
+def _fitted_entry(name: str, value: float, ci: tuple[float, float], source: str) -> dict[str, object]:
+    """A fitted parameter's entry. An interval that runs past `PLAUSIBLE` on a side says the logs
+    leave the parameter open there (on one 26 s CrazyPAD log R1, τ1 and γ all are): it is cut at the
+    range's end and the source says so, rather than reaching 10³⁰⁰ Ω."""
+    lo, hi = PLAUSIBLE[name]
+    sides = [side for side, past in (("below", ci[0] < lo), ("above", ci[1] > hi)) if past]
+    if sides:
+        source += (f"; the interval runs past the plausible {lo:g}–{hi:g} {' and '.join(sides)}: these logs "
+                   "leave it open there, and it is cut at the range's end")
+    return {"value": float(f"{value:.4g}"),
+            "ci95": [float(f"{max(ci[0], lo):.4g}"), float(f"{min(ci[1], hi):.4g}")], "source": source}
+
+
 def fit_battery_parameters(traces: Sequence[VoltageTrace], names: Sequence[str], folds: int,
                            base: BatteryParams = BatteryParams(), seed: int = 1
                            ) -> tuple[dict[str, dict[str, object]], dict[str, object]]:
@@ -117,8 +130,7 @@ def fit_battery_parameters(traces: Sequence[VoltageTrace], names: Sequence[str],
     src = (f"cfctl identify: the battery model (cfcore.battery) fitted to vbat_v of {len(traces)} flight(s) "
            f"from motor start, per-flight RMS {rms * 1000:.1f} mV at the fit; 95 % interval by {how}")
     params: dict[str, dict[str, object]] = {
-        n: {"value": float(f"{getattr(f.params, n):.4g}"), "ci95": [float(f"{x:.4g}") for x in ci[n]],
-            "source": src} for n in f.names}
+        n: _fitted_entry(n, getattr(f.params, n), ci[n], src) for n in f.names}
     for n, ran in held.items():
         params[n] = {"value": None, "ci95": None,
                      "source": f"not determined: its fit ran to {ran:.3g}, outside {PLAUSIBLE[n]}; held at the "

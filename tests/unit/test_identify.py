@@ -152,3 +152,26 @@ def test_vehicle_file_round_trip(flights, tmp_path, capsys):
     twin = identify([write_log(tmp_path / "twin.csv", hover_rows(f"sitl://?profile=ideal&vehicle={out}", 6))],
                     IdentifyOptions(bootstrap=10))
     assert twin.flights[0]["mean_cmd"] == pytest.approx(fit["flights"][0]["mean_cmd"], rel=0.01)
+
+
+def test_an_interval_one_real_log_leaves_open_is_cut_at_the_plausible_range(tmp_path, capsys):
+    """One 26 s CrazyPAD log bounds R0 but not R1 and τ1: their intervals end at the plausible
+    range (`PLAUSIBLE`), say so in the source and on the terminal, and R0's stays its own."""
+    from pathlib import Path
+
+    from cfctl.identify_battery import PLAUSIBLE
+    from cfctl.importers import import_logs
+
+    src = Path(__file__).resolve().parents[2] / "data" / "crazypad" / "data" / "motor_data" / "normal_flight"
+    import_logs("usdlog", [str(src / "E9_log00")], tmp_path)
+    log = next(tmp_path.glob("*.csv"))
+    p = identify([log], IdentifyOptions()).parameters
+    for k in ("r1", "tau1"):
+        assert p[k]["ci95"] == list(PLAUSIBLE[k]) and "leave it open" in p[k]["source"]
+    lo, hi = p["r_int"]["ci95"]
+    assert PLAUSIBLE["r_int"][0] < lo <= p["r_int"]["value"] <= hi < PLAUSIBLE["r_int"][1]
+    assert "leave it open" not in p["r_int"]["source"]
+    assert main(["identify", str(log)]) == 0
+    printed = capsys.readouterr().out
+    assert "tau1" in printed and "open: these logs do not bound it" in printed
+    assert "open" not in next(line for line in printed.splitlines() if line.startswith("r_int"))
