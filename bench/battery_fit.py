@@ -28,7 +28,9 @@ held-out flights:
 * ``first_2s``: what a user without a pack id gets — R0 read from the take-off step of the judged
   flight itself (`takeoff_step_per_ampere`, inside its first 2 s), times a gain fitted with the
   other parameters on the training flights; its RMSE is computed from 2 s after motor start on,
-  and so are the shared defaults' beside it (``sitl_defaults_from_2s``).
+  and so are the shared defaults' beside it (``sitl_defaults_from_2s``);
+* ``self_fit``: each judged flight fitted on itself — in sample, so not a validation: the floor of
+  this model's structure on that flight, against which the held-out figures and the targets read.
 
 CF2.1 — the CrazyPAD uSD-card logs (Masalimov et al., *Data* 2024, 9, 79, doi:10.3390/data9060079),
 read with `cfctl.importers.usdlog`: ``pm.vbatMV`` and the motors' PWM ``pwm.mX_pwm`` at 100 Hz, a
@@ -427,6 +429,8 @@ def craciun_report(data: Path, mass_kg: float, n_boot: int, step_window_s: tuple
     step_rule = Rule(before, 1.0, step_window_s)
     names2 = (STEP_GAIN, *PACK_NAMES[1:])
     f2 = fit(train, step_rule, {n: X0[n] for n in names2}, names2)
+    log(f"fitting each of the {len(held)} judged flights on itself (the in-sample floor) …")
+    self_fit = [judge([f], fit([f], before, x0, PACK_NAMES).rule)[0] for f in held]
     rows = {"before": judge(held, before), "shared_fit": judge(held, fs.rule),
             "sitl_defaults": judge(held, ModelParams()), "per_pack": rows_pack,
             "first_2s": judge(held, f2.rule, FROM_S),
@@ -434,7 +438,8 @@ def craciun_report(data: Path, mass_kg: float, n_boot: int, step_window_s: tuple
             "per_pack_from_2s": [r for g in packs
                                  for r in judge([f for f in held if f.group == g],
                                                 Rule(dataclasses.replace(before, **per_pack[g]["fitted"])),
-                                                FROM_S)]}
+                                                FROM_S)],
+            "self_fit": self_fit}
     out.update(per_pack=per_pack, shared_fit=fs.values(), first_2s_fit=f2.values(),
                step_window_s=list(step_window_s),
                sitl_defaults={n: getattr(ModelParams(), n) for n in FIT_NAMES},

@@ -626,7 +626,8 @@ def battery_section(cf20: dict | None, cf21: dict | None, cf20_flights: Sequence
                   "shared_fit": "one shared fit on both packs' training flights", "per_pack": "per pack (fitted here)",
                   "first_2s": "no pack id: R0 from the judged flight's first 2 s (RMSE from 2 s on)",
                   "sitl_defaults_from_2s": "SITL defaults (RMSE from 2 s on)",
-                  "per_pack_from_2s": "per pack (RMSE from 2 s on)"}
+                  "per_pack_from_2s": "per pack (RMSE from 2 s on)",
+                  "self_fit": "in sample, not a validation: each judged flight fitted on itself (the floor)"}
         for k, label in labels.items():
             for g, m in h[k].items():
                 out.append(_med_row(label, f"{g}, {m['flights']}", m, keys))
