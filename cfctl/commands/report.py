@@ -157,7 +157,7 @@ def render_swarm(rep) -> Table:
     meta = rep.meta
     table = Table(title=f"{rep.path}: {meta.get('swarm', '')} — {meta.get('outcome', '')}",
                   caption=_closest_caption(meta))
-    for name in ("vehicle", "outcome", "steps", "max final cm", r"RMSE \[cm]", "max |e| cm"):
+    for name in ("vehicle", "outcome", "steps", r"max final \[cm]", r"RMSE \[cm]", r"max |e| \[cm]"):
         table.add_column(name, justify="left" if name in ("vehicle", "outcome") else "right")
     worst = rep.worst.name
     for v in rep.vehicles:

@@ -38,8 +38,14 @@ def _true_min_separation(out, names, shape) -> float:
                for i, a in enumerate(pos) for b in pos[i + 1:] for k in range(rows))
 
 
-def test_four_vehicles_fly_the_step_in_a_square_each_within_the_single_vehicle_tolerance(tmp_path):
-    code, out, meta = fly_swarm(tmp_path, "missions/swarm_step.yaml")
+@pytest.fixture(scope="module")
+def square(tmp_path_factory):
+    """The four-vehicle step in its square, flown once for the tests that read it."""
+    return fly_swarm(tmp_path_factory.mktemp("square"), "missions/swarm_step.yaml")
+
+
+def test_four_vehicles_fly_the_step_in_a_square_each_within_the_single_vehicle_tolerance(square):
+    code, out, meta = square
     assert code == 0, meta["reason"]
     assert meta["outcome"] == "completed" and meta["lockstep"] is True
     assert [v["name"] for v in meta["vehicles"]] == list(NAMES)
@@ -65,6 +71,24 @@ def test_four_vehicles_fly_the_step_in_a_square_each_within_the_single_vehicle_t
     # true positions, which a Flow deck's drift moves by more, far from touching
     assert meta["closest"]["separation"] > 1.5 and meta["closest_true"]["separation"] > 1.2
     assert (out / "swarm.csv").read_text().splitlines()[0].startswith("t_s,min_separation")
+
+
+def test_report_of_a_swarm_directory_names_its_worst_vehicle_with_units(square, capsys):
+    import json
+
+    _, out, meta = square
+    assert main(["report", str(out), "--json"]) == 0
+    rep = json.loads(capsys.readouterr().out)
+    by_rmse = max(rep["vehicles"], key=lambda v: v["rmse_m"])
+    assert rep["worst_vehicle"] == by_rmse["name"] and [v["name"] for v in rep["vehicles"]] == list(NAMES)
+    assert rep["closest"]["pair"] == meta["closest"]["pair"]
+    assert rep["closest"]["separation"] == pytest.approx(meta["closest"]["separation"])
+    assert main(["report", str(out)]) == 0
+    table = capsys.readouterr().out
+    for header in ("max final [cm]", "RMSE [cm]", "max |e| [cm]"):
+        assert header in table, table
+    worst_row = next(line for line in table.splitlines() if "← worst" in line)
+    assert by_rmse["name"] in worst_row and f"{100 * by_rmse['rmse_m']:.2f}" in worst_row
 
 
 def test_the_same_swarm_flies_the_same_twice(tmp_path):
