@@ -32,7 +32,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--mode", choices=[m.value for m in Mode], default="host",
                    help="host: position FTSMC on this computer, RPYT to the firmware; "
                         "onboard: full cascade in the firmware, full-state setpoints")
-    p.add_argument("--controller", choices=["ftsmc", "pid"], default="ftsmc")
+    p.add_argument("--controller", choices=["ftsmc", "pid"], default="ftsmc",
+                   help="ftsmc: the paper's FTSMC (host: its position loop; onboard: the whole cascade); "
+                        "pid: host, a firmware-like PID position loop; onboard, the firmware's stock PID "
+                        "(default ftsmc)")
     p.add_argument("--params", default=None,
                    help="controller parameter file (default firmware_params/paper.yaml)")
     p.add_argument("--log", default=None, help="CSV path (default logs/<mission>-<UTC time>.csv); "
