@@ -49,3 +49,12 @@ def integer(lo: int, hi: int, unit: str = "", why: str = ""):
 
     convert.__name__ = "integer"
     return convert
+
+
+MODE_HELP = ("host: position FTSMC on this computer, RPYT to the firmware; "
+             "onboard: full cascade in the firmware, full-state setpoints")
+"""What ``--mode`` picks, for every command that flies or checks a flight."""
+CONTROLLER_HELP = ("ftsmc: the paper's FTSMC (host: its position loop; onboard: the whole cascade); "
+                   "pid: host, a firmware-like PID position loop; onboard, the firmware's stock PID")
+"""What ``--controller`` picks in each mode."""
+

@@ -26,7 +26,7 @@ from cfctl.campaign import (
     check_flight_options,
     parse_factor,
 )
-from cfctl.commands.argtypes import integer
+from cfctl.commands.argtypes import MODE_HELP, integer
 from cfctl.commands.engine_args import add_engine_arguments, engine_options, print_summary, progress_bar
 from cfctl.flight import Mode
 from cfctl.mission import load_mission
@@ -55,7 +55,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         "latency_ms=0..20, disturbance=none,gust) or params=FILE,FILE; repeatable")
     p.add_argument("--uri", default="sitl://", help="base sitl:// URI with the fixed options "
                                                     "(default sitl://); a factor overrides it")
-    p.add_argument("--mode", choices=[m.value for m in Mode], default="host")
+    p.add_argument("--mode", choices=[m.value for m in Mode], default="host",
+                   help=MODE_HELP + " (default host)")
     p.add_argument("--controller", choices=[*CONTROLLERS, "both"], default="ftsmc",
                    help="ftsmc, pid, or both (every draw flown by each: a paired comparison)")
     p.add_argument("--params", default=None,

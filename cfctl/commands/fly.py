@@ -12,7 +12,7 @@ from rich.console import Console
 
 from cfcore import units
 from cfcore.errors import InputError
-from cfctl.commands.argtypes import real
+from cfctl.commands.argtypes import CONTROLLER_HELP, MODE_HELP, real
 from cfctl.flight import Mode
 from cfctl.link import default_uri, parse_target
 from cfctl.mission import Mission, load_mission
@@ -30,12 +30,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         "(default $CFCTL_URI or sitl://); a swarm mission takes one per vehicle, "
                         "in its order (default: its vehicles' own, or the in-process virtual swarm)")
     p.add_argument("--mode", choices=[m.value for m in Mode], default="host",
-                   help="host: position FTSMC on this computer, RPYT to the firmware; "
-                        "onboard: full cascade in the firmware, full-state setpoints")
+                   help=MODE_HELP)
     p.add_argument("--controller", choices=["ftsmc", "pid"], default="ftsmc",
-                   help="ftsmc: the paper's FTSMC (host: its position loop; onboard: the whole cascade); "
-                        "pid: host, a firmware-like PID position loop; onboard, the firmware's stock PID "
-                        "(default ftsmc)")
+                   help=CONTROLLER_HELP + " (default ftsmc)")
     p.add_argument("--params", default=None,
                    help="controller parameter file (default firmware_params/paper.yaml)")
     p.add_argument("--log", default=None, help="CSV path (default logs/<mission>-<UTC time>.csv); "

@@ -17,7 +17,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
                        description="Write (push), read (pull) or compare (diff) the firmware "
                                    "parameters named in FILE. Exit 1 if a push does not read "
                                    "back or a diff finds differences.")
-    p.add_argument("action", choices=["push", "pull", "diff"])
+    p.add_argument("action", choices=["push", "pull", "diff"],
+                   help="push: write FILE's values and read them back; pull: read them into FILE; "
+                        "diff: compare FILE with the vehicle")
     p.add_argument("file", help="YAML/JSON: `group.name: value` (or grouped), or a gains file; "
                                 "pull into a new file writes every ctrlFtsmc parameter as a gains file")
     p.add_argument("--uri", default=None, help="link URI (default $CFCTL_URI or sitl://)")

@@ -9,6 +9,7 @@ from pathlib import Path
 from rich.console import Console
 
 from cfcore.errors import InputError
+from cfctl.commands.argtypes import CONTROLLER_HELP, MODE_HELP
 from cfctl.preflight import PreflightOptions, print_checks
 
 
@@ -20,8 +21,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("uri", nargs="?", default=None,
                    help="sitl://, udp://HOST:PORT, radio://0/80/2M/E7E7E7E7E7, usb://0 "
                         "(default $CFCTL_URI or sitl://)")
-    p.add_argument("--mode", choices=["host", "onboard"], default="host")
-    p.add_argument("--controller", choices=["ftsmc", "pid"], default="ftsmc")
+    p.add_argument("--mode", choices=["host", "onboard"], default="host",
+                   help=MODE_HELP + " (default host): the flight the checks are for")
+    p.add_argument("--controller", choices=["ftsmc", "pid"], default="ftsmc",
+                   help=CONTROLLER_HELP + " (default ftsmc)")
     p.add_argument("--rate", type=float, default=100.0, help="control rate of the flight [Hz]")
     p.add_argument("--min-vbat", type=float, default=3.8, help="lowest resting battery voltage [V]")
     p.add_argument("--params", default=None,

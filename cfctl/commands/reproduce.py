@@ -24,7 +24,8 @@ CHOICES = ("fig3", "fig4", "fig5", "fig6", "fig7", "fig8", "fig11", "all")
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser("reproduce", help="the paper's figures and a summary table",
                               description=__doc__.splitlines()[0])
-    p.add_argument("figure", nargs="?", default="all", choices=CHOICES)
+    p.add_argument("figure", nargs="?", default="all", choices=CHOICES,
+                   help="one of the paper's figures, or all of them (default all)")
     p.add_argument("--out", default="figures", metavar="DIR", help="output folder (default ./figures)")
     p.add_argument("--mass", type=real(0.0, 1.0, "kg", lo_open=True), default=0.027,
                    help="vehicle/controller mass [kg] (0.027)")

@@ -48,7 +48,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
     p.add_argument("--params", default=None, help="params YAML (default: the paper's Tables 1-3)")
     p.add_argument("--target", type=real(0.01, 1e4, "s"), default=None, metavar="SECONDS",
                    help="design the gains to a SECONDS bound first (cfcore.control.bounds.design)")
-    p.add_argument("--seed", type=integer(0, 2**63 - 1), default=0)
+    p.add_argument("--seed", type=integer(0, 2**63 - 1), default=0,
+                   help="seed of the drawn initial conditions (default 0: the same draws every run)")
     p.add_argument("--duration", type=real(0.0, MAX_DURATION_S, "s", lo_open=True), default=10.0,
                    help="simulated seconds (default 10)")
     p.add_argument("--rate", type=real(10.0, 100_000.0, "Hz"), default=1000.0,
