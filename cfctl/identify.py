@@ -143,6 +143,16 @@ def _smooth(x: np.ndarray, n: int) -> np.ndarray:
     return np.convolve(pad, k, mode="valid")
 
 
+def _derivative(x: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """dx/dt by central differences over the rows whose time moves on; a row logged again at the
+    same time (a cfctl flight log writes the tick at a phase change twice) takes its first's slope,
+    where `np.gradient` would divide by zero."""
+    fresh = np.concatenate(([True], np.diff(t) > 0))
+    if fresh.sum() < 2:
+        return np.zeros_like(x)
+    return np.gradient(x[fresh], t[fresh])[np.cumsum(fresh) - 1]
+
+
 def _runs(mask: np.ndarray) -> list[np.ndarray]:
     idx = np.flatnonzero(mask)
     if idx.size == 0:
@@ -154,6 +164,17 @@ def _runs(mask: np.ndarray) -> list[np.ndarray]:
 def _sidecar_sitl(log: FlightLog) -> dict:
     s = log.meta.get("sitl") if isinstance(log.meta, dict) else None
     return s if isinstance(s, dict) else {}
+
+
+def _commands_are_pwm(log: FlightLog, pwms: Sequence[np.ndarray | None]) -> bool:
+    """Whether ``m*_cmd`` holds the PWM the motors get rather than the mixer's command. The
+    firmware's ``motor.mX`` is the PWM after battery compensation since release 2022.12 (FW
+    ``motors.c``, ``motor_ratios``; the SITL's every release logs it so); up to 2022.09 it was the
+    mixer's command and the PWM was ``pwm.mX_pwm``, which `cfctl import` puts in ``m*_pwm``. A log
+    with ``m*_pwm`` columns is of the older kind; a cfctl flight log (its sidecar names the URI it
+    flew, and no import source) holds ``motor.mX`` of the newer."""
+    meta = log.meta if isinstance(log.meta, dict) else {}
+    return all(p is None for p in pwms) and "uri" in meta and "source" not in meta
 
 
 def _detect_release(log: FlightLog) -> str | None:
@@ -215,6 +236,10 @@ def load_flight(path: str | Path, opts: IdentifyOptions, log: FlightLog | None =
     cmd = np.column_stack(cmds)
     z = np.asarray(log["z_m"], dtype=float)
     pwms = [_col(log, c) for c in PWM]
+    if _commands_are_pwm(log, pwms):
+        pwms = cmds
+        notes.append("m*_cmd read as the PWM after battery compensation: a cfctl flight log holds the "
+                     "firmware's motor.mX, which is that since 2022.12 (FW motors.c motor_ratios)")
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
     spinning = np.isfinite(cmd) & (cmd > 0)
     """Per motor and row: the motor runs (its thrust counts for the current)."""
@@ -263,17 +288,17 @@ def load_flight(path: str | Path, opts: IdentifyOptions, log: FlightLog | None =
     if az is not None:
         acc, acc_src = np.nan_to_num(az), "az_mps2"
     elif vz is not None:
-        acc, acc_src = np.gradient(np.nan_to_num(vz), t), "d(vz_mps)/dt"
+        acc, acc_src = _derivative(np.nan_to_num(vz), t), "d(vz_mps)/dt"
     else:
-        acc, acc_src = np.gradient(np.gradient(z, t), t), "d²(z_m)/dt²"
+        acc, acc_src = _derivative(_derivative(z, t), t), "d²(z_m)/dt²"
     # steady hover: slow vertically and horizontally, not accelerating, nearly level
     n_s = max(1, int(round(0.25 / dt)))
-    vzs = _smooth(vz if vz is not None else np.gradient(z, t), n_s)
+    vzs = _smooth(vz if vz is not None else _derivative(z, t), n_s)
     vx, vy = _col(log, "vx_mps"), _col(log, "vy_mps")
     x, y = np.asarray(log["x_m"], float), np.asarray(log["y_m"], float)
-    vx = _smooth(vx if vx is not None else np.gradient(x, t), n_s)
-    vy = _smooth(vy if vy is not None else np.gradient(y, t), n_s)
-    ah = np.hypot(_smooth(np.gradient(vx, t), n_s), _smooth(np.gradient(vy, t), n_s))
+    vx = _smooth(vx if vx is not None else _derivative(x, t), n_s)
+    vy = _smooth(vy if vy is not None else _derivative(y, t), n_s)
+    ah = np.hypot(_smooth(_derivative(vx, t), n_s), _smooth(_derivative(vy, t), n_s))
     hover = air & (np.abs(vzs) < 0.1) & (ah < 0.5) & (tilt > math.cos(0.15))
     # a window must not straddle a gap in the airborne rows
     per = max(2, int(round(opts.window_s / dt)))
@@ -328,6 +353,24 @@ def fit_efficiency_mass(ws: WindowStats, sel: np.ndarray | None = None) -> tuple
 
 
 TAU_GRID = np.round(np.arange(0.0, 0.3001, 0.0025), 4)
+MIN_COMMAND_HZ = 50.0
+"""Slowest update of the logged motor commands the lag fit takes. A command held between samples
+reads on average half a sample period late, which the fit takes off τ: at 10 Hz (a cfctl flight
+log's ``motor.mX``, in its 100 ms status block) the SITL's 70/100 ms spin-up/down came out
+15–18 ms on replayed CrazyPAD flights, where their real logs at 100 Hz give 80–85 ms."""
+
+
+def command_update_hz(flights: Sequence[FlightData]) -> float:
+    """How often the logged collective command changes in the airborne stretches [Hz]: one over the
+    median interval between its changes (inf without any stretch to read)."""
+    gaps = []
+    for f in flights:
+        for seg in f.segments:
+            u = f.cmd[seg].sum(axis=1)
+            changed = f.t[seg][1:][np.diff(u) != 0]
+            gaps.append(np.diff(changed))
+    gaps = np.concatenate(gaps) if gaps else np.zeros(0)
+    return float("inf") if len(gaps) < 10 else 1.0 / float(np.median(gaps))
 
 
 def _tau_block_sse(flights: Sequence[FlightData], eff: np.ndarray, block_s: float
@@ -538,6 +581,7 @@ def identify(paths: Sequence[str | Path], opts: IdentifyOptions = IdentifyOption
     for p in opts.fit or ():
         if p not in FITTABLE:
             raise InputError("--fit", p, f"unknown parameter; valid: {', '.join(FITTABLE)}")
+    asked = opts.fit is not None
     flights, opts, skipped = _load_all(paths, opts)
     params: dict[str, dict[str, object]] = {
         k: {"value": None, "ci95": None, "source": why} for k, why in skipped.items()}
@@ -582,7 +626,17 @@ def identify(paths: Sequence[str | Path], opts: IdentifyOptions = IdentifyOption
         params["motor_eff"] = {"value": e.round(4).tolist(), "ci95": eff_ci,
                                "source": "cfctl identify: e_i ∝ 1/F̄_i in moment-free hover "
                                          "(centred CG assumed)"}
-    if "tau" in opts.fit:
+    hz = command_update_hz(flights) if "tau" in opts.fit else float("inf")
+    if hz < MIN_COMMAND_HZ:
+        why = (f"tau cannot be fitted: the motor commands change only every {1000.0 / hz:.0f} ms "
+               f"(≈ {hz:.0f} Hz) "
+               f"in these logs, and the lag needs them at ≥ {MIN_COMMAND_HZ:g} Hz (a cfctl flight log holds "
+               "motor.m1…m4 from its status block, 10 Hz unless flown with `cfctl fly --motor-log-hz 100`; "
+               "a uSD-card log of motor.mX at 100 Hz has them)")
+        if asked:
+            raise InputError(flights[0].path, "m1_cmd", why)
+        params["tau"] = {"value": None, "ci95": None, "source": f"not determined: {why}"}
+    elif "tau" in opts.fit:
         sse, sources = _tau_block_sse(flights, eff, opts.window_s)
         if sse.shape[0] < 2:
             raise InputError(flights[0].path, "az_mps2", "tau cannot be fitted: no airborne stretch "

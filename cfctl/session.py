@@ -19,6 +19,7 @@ from rich.console import Console
 
 from cfcore.errors import AbortKind, InputError, SafetyAbort
 from cfcore.link.registry import LinkTarget, parse_target
+from cfcore.link.telemetry import TELEMETRY_BLOCKS, LogBlock
 from cfctl.controllers import HOST_CONTROLLERS, make_host_controller, params_summary
 from cfctl.flight import FlightOptions, FlightResult, FlightRunner, Mode
 from cfctl.mission import Mission
@@ -47,6 +48,8 @@ class FlightPlan:
     """Added to the sidecar."""
     notes: tuple[str, ...] = ()
     """Warnings gathered while checking, printed once the flight is about to start."""
+    telemetry: tuple[LogBlock, ...] = TELEMETRY_BLOCKS
+    """The log blocks the flight requests (`cfcore.link.telemetry.telemetry_blocks`)."""
 
     @property
     def rate(self) -> float:
@@ -57,7 +60,8 @@ def plan_flight(mission: Mission, params: LoadedParams, params_path: Path, *,
                 target: LinkTarget | str, mode: Mode = Mode.HOST, controller: str = "ftsmc",
                 log_path: Path, rate_hz: float | None = None, link_timeout_s: float = 0.5,
                 preflight: bool = True, log_file: bool = True, meta: Mapping[str, object] | None = None,
-                notes: tuple[str, ...] = ()) -> FlightPlan:
+                notes: tuple[str, ...] = (),
+                telemetry: tuple[LogBlock, ...] = TELEMETRY_BLOCKS) -> FlightPlan:
     """Check every input and every rule across them (module docstring); an `InputError` names
     the file or option at fault. Nothing is opened or printed."""
     sim = mission.spec.simulation
@@ -79,7 +83,7 @@ def plan_flight(mission: Mission, params: LoadedParams, params_path: Path, *,
     elif sim.disturbance != "none" or sim.initial_state:
         notes += ("the mission's simulation settings are ignored on real hardware",)
     return FlightPlan(mission, params, Path(params_path), target, Mode(mode), controller, Path(log_path),
-                      rate_hz, link_timeout_s, preflight, log_file, dict(meta or {}), notes)
+                      rate_hz, link_timeout_s, preflight, log_file, dict(meta or {}), notes, tuple(telemetry))
 
 
 def with_mission_settings(target, mission: Mission):
@@ -116,7 +120,7 @@ def with_target(plan: FlightPlan, target: LinkTarget) -> FlightPlan:
     return plan_flight(plan.mission, plan.params, plan.params_path, target=target, mode=plan.mode,
                        controller=plan.controller, log_path=plan.log_path, rate_hz=plan.rate_hz,
                        link_timeout_s=plan.link_timeout_s, preflight=plan.preflight,
-                       log_file=plan.log_file, meta=plan.meta, notes=plan.notes)
+                       log_file=plan.log_file, meta=plan.meta, notes=plan.notes, telemetry=plan.telemetry)
 
 
 def fly_plan(plan: FlightPlan, *, console: Console | None = None, live: bool = False) -> FlightResult:
@@ -144,7 +148,7 @@ def _onboard_app(plan: FlightPlan) -> bool:
 
 def open_flight_link(plan: FlightPlan):
     """Connect to the plan's vehicle (a simulated one gets the onboard app's gains)."""
-    return plan.target.open(link_loss_timeout_s=plan.link_timeout_s,
+    return plan.target.open(link_loss_timeout_s=plan.link_timeout_s, blocks=plan.telemetry,
                             onboard_gains=plan.params.gains if _onboard_app(plan) else None)
 
 
@@ -163,7 +167,8 @@ def make_runner(plan: FlightPlan, link, *, sleep_until=None, start_gate=None) ->
     options = FlightOptions(mode=plan.mode, controller=plan.controller, rate_hz=plan.rate_hz,
                             link_loss_timeout_s=plan.link_timeout_s)
     meta = {"params": {"path": str(plan.params_path), "values": params_summary(plan.params)},
-            "preflight": plan.preflight, **plan.meta}
+            "preflight": plan.preflight, "telemetry_ms": {b.name: b.period_ms for b in plan.telemetry},
+            **plan.meta}
     return FlightRunner(link, plan.mission, plan.log_path, options, host, meta=meta,
                         log_file=plan.log_file, sleep_until=sleep_until, start_gate=start_gate)
 
@@ -173,7 +178,7 @@ def _preflight(link, plan: FlightPlan, console: Console) -> None:
     from cfctl.preflight import PreflightOptions, go, print_checks, probe_for, run_checks
 
     checks = run_checks(probe_for(link), PreflightOptions(mode=plan.mode.value, controller=plan.controller,
-                                                          rate_hz=plan.rate))
+                                                          rate_hz=plan.rate, blocks=plan.telemetry))
     if not go(checks):
         print_checks(checks, console)
         raise SafetyAbort("preflight: no-go (see above; --skip-preflight to fly anyway)", AbortKind.PREFLIGHT)

@@ -7,6 +7,7 @@ through the same conversion.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -52,6 +53,23 @@ TELEMETRY_BLOCKS: tuple[LogBlock, ...] = (
         ("motor.m3", "uint16_t"), ("motor.m4", "uint16_t"),
     )),
 )
+
+STATUS_HZ = 10.0
+"""The status block's default rate [Hz]: the battery, the supervisor and the motors change slowly
+against the flight, and every 10 Hz more is 10 packets/s more of the radio's budget."""
+STATUS_RATES_HZ = (10.0, 20.0, 25.0, 50.0, 100.0)
+"""Rates the status block can run at: cflib sends a block's period in 10 ms steps."""
+
+
+def telemetry_blocks(status_hz: float = STATUS_HZ) -> tuple[LogBlock, ...]:
+    """The blocks a flight logs, the status block (``pm.vbat``, ``supervisor.info``,
+    ``motor.m1…m4``) at ``status_hz`` (one of `STATUS_RATES_HZ`; ``ValueError`` otherwise)."""
+    if status_hz not in STATUS_RATES_HZ:
+        raise ValueError(f"status block rate {status_hz:g} Hz: use one of "
+                         f"{', '.join(f'{r:g}' for r in STATUS_RATES_HZ)} (a period in 10 ms steps)")
+    period_ms = round(1000.0 / status_hz)
+    return tuple(dataclasses.replace(b, period_ms=period_ms) if b.name == "status" else b
+                 for b in TELEMETRY_BLOCKS)
 
 
 def check_radio_budget(blocks: tuple[LogBlock, ...] = TELEMETRY_BLOCKS) -> None:

@@ -51,6 +51,23 @@ def integer(lo: int, hi: int, unit: str = "", why: str = ""):
     return convert
 
 
+def one_of(values: tuple[float, ...], unit: str = ""):
+    """A number equal to one of ``values`` (e.g. a log block's rates, whose periods are 10 ms steps)."""
+    span = ", ".join(f"{v:g}" for v in values) + (f" {unit}" if unit else "")
+
+    def convert(text: str) -> float:
+        try:
+            x = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number (valid: {span})") from None
+        if x not in values:
+            raise argparse.ArgumentTypeError(f"{text!r} is not one of {span}")
+        return x
+
+    convert.__name__ = "number"
+    return convert
+
+
 MODE_HELP = ("host: position FTSMC on this computer, RPYT to the firmware; "
              "onboard: full cascade in the firmware, full-state setpoints")
 """What ``--mode`` picks, for every command that flies or checks a flight."""

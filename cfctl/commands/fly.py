@@ -12,7 +12,8 @@ from rich.console import Console
 
 from cfcore import units
 from cfcore.errors import InputError
-from cfctl.commands.argtypes import CONTROLLER_HELP, MODE_HELP, real
+from cfcore.link.telemetry import STATUS_HZ, STATUS_RATES_HZ, telemetry_blocks
+from cfctl.commands.argtypes import CONTROLLER_HELP, MODE_HELP, one_of, real
 from cfctl.flight import Mode
 from cfctl.link import default_uri, parse_target
 from cfctl.mission import Mission, load_mission
@@ -39,6 +40,11 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    "a swarm: a directory (default logs/<mission>-<UTC time>/)")
     p.add_argument("--rate", type=real(1.0, 500.0, "Hz"), default=None,
                    help="control rate in Hz (default: mission's)")
+    p.add_argument("--motor-log-hz", type=one_of(STATUS_RATES_HZ, "Hz"), default=STATUS_HZ, metavar="HZ",
+                   help="how often the status block (motor.m1…m4, pm.vbat, supervisor.info) is logged: "
+                        f"{', '.join(f'{r:g}' for r in STATUS_RATES_HZ)} Hz (default {STATUS_HZ:g}); "
+                        "`cfctl identify` needs >= 50 for the motor lag, and every 10 Hz more takes "
+                        "10 packets/s of the radio's budget")
     p.add_argument("--link-timeout", type=real(0.05, 10.0, "s"), default=0.5,
                    help="seconds without telemetry before the flight is stopped (default 0.5)")
     p.add_argument("--no-live", action="store_true", help="no live view (for scripts)")
@@ -87,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     plan = plan_flight(mission, params, params_path, target=target, mode=Mode(args.mode),
                        controller=args.controller, log_path=_log_path(args.log, mission), rate_hz=args.rate,
                        link_timeout_s=args.link_timeout, preflight=not args.skip_preflight,
-                       notes=tuple(notes))
+                       notes=tuple(notes), telemetry=telemetry_blocks(args.motor_log_hz))
     result = fly_plan(plan, console=err, live=live)
     _print_result(result, err)
     return result.exit_code
@@ -110,7 +116,7 @@ def _fly_swarm(args: argparse.Namespace, mission: Mission, params_path: Path, er
     plan = plan_swarm(mission, load, params_path, uris=args.uri or (), base=default_uri(),
                       mode=Mode(args.mode), controller=args.controller, log_dir=log_dir,
                       rate_hz=args.rate, link_timeout_s=args.link_timeout,
-                      preflight=not args.skip_preflight)
+                      preflight=not args.skip_preflight, telemetry=telemetry_blocks(args.motor_log_hz))
     for note in dict.fromkeys(notes):  # the parameter files' warnings, once each
         err.print(f"[yellow]warning:[/] {note}")
     result = fly_swarm(plan, console=err, live=live)

@@ -119,8 +119,8 @@ FIRMWARE_COLUMNS: dict[str, tuple[str, Conversion]] = {
     # pm_stm32f4.c: pm.vbat [V], pm.vbatMV [mV]
     "pm.vbat": ("vbat_v", _same), "pm.vbatMV": ("vbat_v", _millivolts),
     "supervisor.info": ("supervisor_info", _same),
-    # motor.m1..m4: the per-motor command 0–65535 before battery compensation, the column cfctl's
-    # own flights log it in; pwm.m*_pwm: the same after compensation, as the motors get it
+    # motor.m1..m4: 0–65535, the mixer's command before battery compensation up to firmware
+    # 2022.09 (pwm.m*_pwm then holds the PWM the motors get), the PWM itself since 2022.12
     **_each("motor.m{}", "m{}_cmd", "1234", _same),
     **_each("pwm.m{}_pwm", "m{}_pwm", "1234", _same),
 }

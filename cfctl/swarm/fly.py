@@ -75,7 +75,8 @@ def fly_swarm(plan: SwarmPlan, *, console: Console | None = None, live: bool = F
     for note in plan.members[0].plan.notes:
         err.print(f"[yellow]warning:[/] {note}")
     if plan.preflight:
-        budget = check_shared_radios([(m.name, m.plan.target.uri) for m in plan.members], plan.rate)
+        budget = check_shared_radios([(m.name, m.plan.target.uri) for m in plan.members], plan.rate,
+                                     plan.members[0].plan.telemetry)
         if budget.status is Status.NO_GO:
             err.print(budget.line())
             raise SafetyAbort("preflight: no-go (see above; --skip-preflight to fly anyway)",

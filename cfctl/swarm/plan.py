@@ -16,6 +16,7 @@ from pathlib import Path
 
 from cfcore.errors import InputError
 from cfcore.link.registry import LinkTarget, parse_target
+from cfcore.link.telemetry import TELEMETRY_BLOCKS, LogBlock
 from cfctl.flight import Mode
 from cfctl.mission import Mission, SeparationRule, placed, start_heading, start_position
 from cfctl.session import FlightPlan, plan_flight
@@ -54,7 +55,8 @@ class SwarmPlan:
 def plan_swarm(mission: Mission, load_params, default_params: Path, *, uris: Sequence[str] = (),
                base: LinkTarget | str = "sitl://", mode: Mode = Mode.HOST, controller: str = "ftsmc",
                log_dir: Path, rate_hz: float | None = None, link_timeout_s: float = 0.5,
-               preflight: bool = True, notes: tuple[str, ...] = ()) -> SwarmPlan:
+               preflight: bool = True, notes: tuple[str, ...] = (),
+               telemetry: tuple[LogBlock, ...] = TELEMETRY_BLOCKS) -> SwarmPlan:
     """Check a swarm mission into a `SwarmPlan`; an `InputError` names the mission field or the
     option at fault. ``load_params(path)`` reads a controller parameter file (cached per path);
     ``base`` is the virtual swarm's vehicle (a target, or a ``sitl://`` URI parsed once)."""
@@ -93,7 +95,7 @@ def plan_swarm(mission: Mission, load_params, default_params: Path, *, uris: Seq
                            controller=v.controller or controller, log_path=log_dir / f"{v.name}.csv",
                            rate_hz=rate_hz, link_timeout_s=link_timeout_s, preflight=preflight,
                            meta={"swarm": {"vehicle": v.name, "index": i, "of": len(vehicles)}},
-                           notes=notes if i == 0 else ())
+                           notes=notes if i == 0 else (), telemetry=telemetry)
         members.append(SwarmMember(v.name, plan, start_position(mission, v), start_heading(mission, v)))
     return SwarmPlan(mission, tuple(members), mission.spec.separation, Path(log_dir),
                      lockstep=targets[0].simulated, preflight=preflight)

@@ -175,3 +175,43 @@ def test_an_interval_one_real_log_leaves_open_is_cut_at_the_plausible_range(tmp_
     printed = capsys.readouterr().out
     assert "tau1" in printed and "open: these logs do not bound it" in printed
     assert "open" not in next(line for line in printed.splitlines() if line.startswith("r_int"))
+
+
+SHORT_HOVER = {"version": 1, "name": "short", "start": {"x": 0.0, "y": 0.0, "z": 0.0},
+               "takeoff": {"height_m": 0.5, "duration_s": 1.5},
+               "landing": {"height_m": 0.0, "duration_s": 1.5},
+               "segments": [{"kind": "step", "z": z, "duration_s": s}
+                            for z, s in ((0.6, 2.0), (0.4, 2.0), (0.5, 3.0))]}
+
+
+@pytest.fixture(scope="module")
+def flown(tmp_path_factory):
+    """`cfctl fly` logs of a 32 g exact-state vehicle (symmetric 70 ms motor lag, today's firmware):
+    the motor commands in the status block at 100 Hz and at the default 10 Hz."""
+    d = tmp_path_factory.mktemp("flown")
+    (d / "short.yaml").write_text(yaml.safe_dump(SHORT_HOVER))
+    logs = {}
+    for hz in ("100", "10"):
+        logs[hz] = d / f"s{hz}.csv"
+        assert main(["fly", str(d / "short.yaml"), "--uri", "sitl://?profile=ideal&mass=0.032", "--no-live",
+                     "--motor-log-hz", hz, "--log", str(logs[hz])]) == 0
+    return logs
+
+
+def test_a_cfctl_flight_log_is_read_as_the_pwm_it_logs(flown):
+    """Its m*_cmd are the firmware's motor.mX, the PWM after battery compensation (read through the
+    compensation as commands, the mass came out 14 % heavy), and its phase changes log a tick twice."""
+    r = identify([flown["100"]], IdentifyOptions(fit=("motor_eff", "mass", "tau"), bootstrap=50))
+    assert r.parameters["mass"]["value"] == pytest.approx(0.032, rel=0.02)
+    assert r.parameters["tau"]["value"] == pytest.approx(0.07, abs=0.01)
+    assert any("PWM after battery compensation" in n for f in r.flights for n in f.get("notes", []))
+
+
+def test_motor_commands_logged_at_10_hz_leave_the_lag_open(flown, capsys):
+    r = identify([flown["10"]], IdentifyOptions(bootstrap=10))
+    tau = r.parameters["tau"]
+    assert tau["value"] is None and "100 ms" in tau["source"] and "50 Hz" in tau["source"]
+    assert r.parameters["mass"]["value"] == pytest.approx(0.032, rel=0.02)  # hover means need no rate
+    assert main(["identify", str(flown["10"]), "--fit", "tau"]) == 2
+    err = capsys.readouterr().err
+    assert "m1_cmd" in err and "100 ms" in err and "--motor-log-hz 100" in err
