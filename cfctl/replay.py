@@ -36,9 +36,10 @@ from pathlib import Path
 
 import numpy as np
 
+from cfcore.control.firmware_pid import PositionLimits
 from cfcore.errors import InputError
 from cfcore.link.registry import LinkTarget, parse_target
-from cfcore.control.firmware_pid import PositionLimits
+from cfcore.link.telemetry import LogBlock, telemetry_blocks
 from cfcore.units import G, rad
 from cfctl.flight import FlightResult, Mode
 from cfctl.flightlog import FlightLog, read_flight_log
@@ -76,6 +77,9 @@ above the resting height [m]."""
 MARGIN_M = 1.0
 """The mission's geofence: the box of the log's path and setpoints, this much wider each way [m]."""
 MOTOR_FULL_SCALE = 65535.0
+REPLAY_STATUS_HZ = 100.0
+"""A replay of a real log logs the motors (the status block) every 10 ms, as the uSD-card logs it
+replays do, so that `cfctl identify` reads the replay as it reads the real flight."""
 MOTOR_COLUMNS = ("m1_cmd", "m2_cmd", "m3_cmd", "m4_cmd")
 PWM_COLUMNS = ("m1_pwm", "m2_pwm", "m3_pwm", "m4_pwm")
 
@@ -364,7 +368,8 @@ def plan_replay(path: str | Path, *, vehicle: str | Path | None = None, log_path
     plan = plan_flight(mission, params, params_path, target=target, mode=Mode.ONBOARD, controller="pid",
                        log_path=out, preflight=False, log_file=keep,
                        meta={"replay": {"of": str(log.path), "trajectory": rule,
-                                        "motor_start_t_s": t_motor, "ground_z_m": ground_z}})
+                                        "motor_start_t_s": t_motor, "ground_z_m": ground_z}},
+                       telemetry=telemetry_blocks(REPLAY_STATUS_HZ))
     return Replay(log, plan, False, t_motor, ground_z, rule)
 
 
@@ -411,7 +416,22 @@ def _sitl_plan(log: FlightLog, sitl: Mapping[str, object], vehicle, out: Path, k
                        controller=str(meta.get("controller", "ftsmc")), log_path=out,
                        rate_hz=float(rate) if isinstance(rate, (int, float)) else None,
                        preflight=bool(meta.get("preflight", True)), log_file=keep,
-                       meta={"replay": {"of": src, "trajectory": "sitl plan"}})
+                       meta={"replay": {"of": src, "trajectory": "sitl plan"}},
+                       telemetry=_recorded_telemetry(src, meta.get("telemetry_ms")))
+
+
+def _recorded_telemetry(src: str, periods: object) -> tuple[LogBlock, ...]:
+    """The log blocks a SITL flight's sidecar records (``telemetry_ms``; a log from before it was
+    recorded flew the default ones)."""
+    if periods is None:
+        return telemetry_blocks()
+    status = periods.get("status") if isinstance(periods, Mapping) else None
+    if not isinstance(status, int) or isinstance(status, bool) or status <= 0:
+        raise InputError(src, "telemetry_ms.status", f"{status!r} is not a log block period in ms")
+    try:
+        return telemetry_blocks(1000.0 / status)
+    except ValueError as exc:
+        raise InputError(src, "telemetry_ms.status", str(exc)) from None
 
 
 # --- flying and comparing ---------------------------------------------------------------------------

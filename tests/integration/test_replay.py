@@ -63,6 +63,22 @@ def test_a_sitl_made_flight_replays_exactly(sitl_log):
         assert list(res.sim[col]) == list(real[col]), col  # the same flight, row for row
 
 
+def test_a_sitl_flight_with_fast_motor_logs_replays_with_its_own_log_blocks(tmp_path):
+    (tmp_path / "short.yaml").write_text(yaml.safe_dump(SHORT))
+    log = tmp_path / "fast.csv"
+    assert main(["fly", str(tmp_path / "short.yaml"), "--uri", "sitl://?profile=mocap&seed=5", "--no-live",
+                 "--skip-preflight", "--motor-log-hz", "100", "--log", str(log)]) == 0
+    rp = plan_replay(log)
+    assert {b.name: b.period_ms for b in rp.plan.telemetry}["status"] == 10
+    res = fly_replay(rp)
+    assert list(res.sim["m1_cmd"]) == list(read_flight_log(log)["m1_cmd"])  # the status block every 10 ms
+    bad = yaml.safe_load(meta_path_for(log).read_text())
+    bad["telemetry_ms"]["status"] = 30
+    meta_path_for(log).write_text(yaml.safe_dump(bad))
+    with pytest.raises(InputError, match="telemetry_ms.status"):
+        plan_replay(log)
+
+
 def test_a_craciun_flight_replays_within_loose_bounds(real_logs):
     rp = plan_replay(real_logs["craciun"])
     assert not rp.sitl_made and rp.trajectory == "setpoints"
@@ -92,13 +108,23 @@ def test_a_crazypad_normal_flight_replays_within_loose_bounds(real_logs):
     assert 0.0 < m["motor_rmse_pct"] < 20.0
 
 
-def test_the_airframes_identified_vehicle_flies_its_motor_commands(real_logs):
+def test_the_airframes_identified_vehicle_flies_its_motor_commands(real_logs, tmp_path):
     """E9_log00 is held out by crazypad_e9.yaml (identified on E9_log01): the real PWM after the
-    battery compensation (this firmware's ``pwm.mX_pwm``) against the simulated ``motor.mX``."""
+    battery compensation (this firmware's ``pwm.mX_pwm``) against the simulated ``motor.mX``; and
+    `cfctl identify` reads the replay (its motors logged every 10 ms, as the real log's) as it reads
+    the real flight: the same effective mass, motor lag and per-motor efficiencies."""
+    from cfctl.identify import IdentifyOptions, identify
+
     vehicle = Path(__file__).resolve().parents[2] / "sitl" / "vehicles" / "crazypad_e9.yaml"
-    m = fly_replay(plan_replay(real_logs["crazypad"], vehicle=vehicle)).metrics
+    replay = plan_replay(real_logs["crazypad"], vehicle=vehicle, log_path=tmp_path / "replay.csv")
+    m = fly_replay(replay).metrics
     assert m["motor_rmse_pct"] < 3.0  # the target of docs/validation.md
     assert m["vbat_rmse_v"] < 0.1
+    opts = IdentifyOptions(fit=("motor_eff", "mass", "tau"), bootstrap=20)
+    real, twin = identify([real_logs["crazypad"]], opts), identify([tmp_path / "replay.csv"], opts)
+    assert twin.parameters["mass"]["value"] == pytest.approx(real.parameters["mass"]["value"], rel=0.03)
+    assert twin.parameters["tau"]["value"] == pytest.approx(real.parameters["tau"]["value"], abs=0.01)
+    assert twin.motor_efficiency == pytest.approx(real.motor_efficiency, abs=0.02)
 
 
 def test_json_is_flights_and_medians(sitl_log, capsys):
