@@ -75,3 +75,14 @@ CONTROLLER_HELP = ("ftsmc: the paper's FTSMC (host: its position loop; onboard: 
                    "pid: host, a firmware-like PID position loop; onboard, the firmware's stock PID")
 """What ``--controller`` picks in each mode."""
 
+
+def add_motor_log_hz(parser: argparse.ArgumentParser) -> None:
+    """``--motor-log-hz``: the status block's rate, for every command that opens a flight's link."""
+    from cfcore.link.telemetry import STATUS_HZ, STATUS_RATES_HZ
+
+    parser.add_argument("--motor-log-hz", type=one_of(STATUS_RATES_HZ, "Hz"), default=STATUS_HZ, metavar="HZ",
+                        help="how often the status block (motor.m1…m4, pm.vbat, supervisor.info) is logged: "
+                             f"{', '.join(f'{r:g}' for r in STATUS_RATES_HZ)} Hz (default {STATUS_HZ:g}); "
+                             "`cfctl identify` needs >= 50 for the motor lag, and every 10 Hz more takes "
+                             "10 packets/s of the radio's budget")
+

@@ -12,8 +12,8 @@ from rich.console import Console
 
 from cfcore import units
 from cfcore.errors import InputError
-from cfcore.link.telemetry import STATUS_HZ, STATUS_RATES_HZ, telemetry_blocks
-from cfctl.commands.argtypes import CONTROLLER_HELP, MODE_HELP, one_of, real
+from cfcore.link.telemetry import telemetry_blocks
+from cfctl.commands.argtypes import CONTROLLER_HELP, MODE_HELP, add_motor_log_hz, real
 from cfctl.flight import Mode
 from cfctl.link import default_uri, parse_target
 from cfctl.mission import Mission, load_mission
@@ -40,11 +40,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    "a swarm: a directory (default logs/<mission>-<UTC time>/)")
     p.add_argument("--rate", type=real(1.0, 500.0, "Hz"), default=None,
                    help="control rate in Hz (default: mission's)")
-    p.add_argument("--motor-log-hz", type=one_of(STATUS_RATES_HZ, "Hz"), default=STATUS_HZ, metavar="HZ",
-                   help="how often the status block (motor.m1…m4, pm.vbat, supervisor.info) is logged: "
-                        f"{', '.join(f'{r:g}' for r in STATUS_RATES_HZ)} Hz (default {STATUS_HZ:g}); "
-                        "`cfctl identify` needs >= 50 for the motor lag, and every 10 Hz more takes "
-                        "10 packets/s of the radio's budget")
+    add_motor_log_hz(p)
     p.add_argument("--link-timeout", type=real(0.05, 10.0, "s"), default=0.5,
                    help="seconds without telemetry before the flight is stopped (default 0.5)")
     p.add_argument("--no-live", action="store_true", help="no live view (for scripts)")

@@ -9,7 +9,8 @@ from pathlib import Path
 from rich.console import Console
 
 from cfcore.errors import InputError
-from cfctl.commands.argtypes import CONTROLLER_HELP, MODE_HELP
+from cfcore.link.telemetry import telemetry_blocks
+from cfctl.commands.argtypes import CONTROLLER_HELP, MODE_HELP, add_motor_log_hz
 from cfctl.preflight import PreflightOptions, print_checks
 
 
@@ -27,6 +28,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    help=CONTROLLER_HELP + " (default ftsmc)")
     p.add_argument("--rate", type=float, default=100.0, help="control rate of the flight [Hz]")
     p.add_argument("--min-vbat", type=float, default=3.8, help="lowest resting battery voltage [V]")
+    add_motor_log_hz(p)
     p.add_argument("--params", default=None,
                    help="controller parameter file whose gains a simulated vehicle's onboard app "
                         "flies in --mode onboard, as `cfctl fly` installs it (default "
@@ -40,7 +42,7 @@ def options_from(args) -> PreflightOptions:
     if not 3.0 <= args.min_vbat <= 4.2:
         raise InputError("--min-vbat", str(args.min_vbat), "must be between 3.0 and 4.2 V")
     return PreflightOptions(mode=args.mode, controller=args.controller, rate_hz=args.rate,
-                            min_vbat_v=args.min_vbat)
+                            min_vbat_v=args.min_vbat, blocks=telemetry_blocks(args.motor_log_hz))
 
 
 def run(args) -> int:
@@ -49,7 +51,7 @@ def run(args) -> int:
 
     opts = options_from(args)
     target = parse_target(args.uri or default_uri())
-    link = target.open(onboard_gains=_onboard_gains(args, target))
+    link = target.open(onboard_gains=_onboard_gains(args, target), blocks=opts.blocks)
     try:
         checks = run_checks(probe_for(link), opts)
     finally:
