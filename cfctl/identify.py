@@ -169,8 +169,8 @@ def _sidecar_sitl(log: FlightLog) -> dict:
 def _commands_are_pwm(log: FlightLog, pwms: Sequence[np.ndarray | None]) -> bool:
     """Whether ``m*_cmd`` holds the PWM the motors get rather than the mixer's command. The
     firmware's ``motor.mX`` is the PWM after battery compensation since release 2022.12 (FW
-    ``motors.c``, ``motor_ratios``; the SITL's every release logs it so); up to 2022.09 it was the
-    mixer's command and the PWM was ``pwm.mX_pwm``, which `cfctl import` puts in ``m*_pwm``. A log
+    ``motors.c``, ``motor_ratios``; every release the SITL emulates logs it so); up to 2022.09 it
+    was the mixer's command and the PWM was ``pwm.mX_pwm``, which `cfctl import` puts in ``m*_pwm``. A log
     with ``m*_pwm`` columns is of the older kind; a cfctl flight log (its sidecar names the URI it
     flew, and no import source) holds ``motor.mX`` of the newer."""
     meta = log.meta if isinstance(log.meta, dict) else {}
