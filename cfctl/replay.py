@@ -334,7 +334,14 @@ def plan_replay(path: str | Path, *, vehicle: str | Path | None = None, log_path
     t_motor = float(t[np.flatnonzero(on & ok)[0]])
     sitl = log.meta.get("sitl")
     if isinstance(sitl, Mapping):
-        plan = _sitl_plan(log, sitl, vehicle, out, keep)
+        if vehicle is not None:
+            # its sidecar records every option of the vehicle it flew, and recorded options win
+            # over a vehicle file's, as a URI's do: the file would be silently ignored
+            _readable(vehicle)
+            raise InputError(str(vehicle), "--vehicle", f"{log.path} is a SITL flight: it replays the "
+                             "vehicle its sidecar records; to fly its mission on this vehicle, `cfctl fly` "
+                             "it with --uri 'sitl://?vehicle=FILE'")
+        plan = _sitl_plan(log, sitl, out, keep)
         return Replay(log, plan, True, t_motor, 0.0, "sitl plan")
     ground = (t < t_motor) & ok
     first = ground if ground.any() else np.flatnonzero(ok)[:1]
@@ -376,16 +383,19 @@ def plan_replay(path: str | Path, *, vehicle: str | Path | None = None, log_path
 def _with_vehicle(target: LinkTarget, vehicle: str | Path | None) -> LinkTarget:
     if vehicle is None:
         return target
-    path = Path(vehicle)
+    _readable(vehicle)
+    return target.with_options({"vehicle": str(vehicle)}, "--vehicle")
+
+
+def _readable(vehicle: str | Path) -> None:
     try:
-        with open(path, "rb"):
+        with open(vehicle, "rb"):
             pass
     except OSError as exc:
-        raise InputError(str(path), "--vehicle", f"cannot read the vehicle file: {exc.strerror}") from None
-    return target.with_options({"vehicle": str(path)}, "--vehicle")
+        raise InputError(str(vehicle), "--vehicle", f"cannot read the vehicle file: {exc.strerror}") from None
 
 
-def _sitl_plan(log: FlightLog, sitl: Mapping[str, object], vehicle, out: Path, keep: bool) -> FlightPlan:
+def _sitl_plan(log: FlightLog, sitl: Mapping[str, object], out: Path, keep: bool) -> FlightPlan:
     """Exactly the plan a SITL-made log records."""
     from cfctl.controllers import load_controller_params, params_summary
 
@@ -406,7 +416,6 @@ def _sitl_plan(log: FlightLog, sitl: Mapping[str, object], vehicle, out: Path, k
                                              "(its values differ from the sidecar's)")
     opts = {k: v for k, v in sitl.items() if v is not None}
     target = parse_target(str(meta.get("uri", "sitl://"))).with_options(opts, f"{src} (sitl:)")
-    target = _with_vehicle(target, vehicle)
     try:
         mode = Mode(str(meta.get("mode", "host")))
     except ValueError:

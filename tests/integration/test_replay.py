@@ -63,6 +63,14 @@ def test_a_sitl_made_flight_replays_exactly(sitl_log):
         assert list(res.sim[col]) == list(real[col]), col  # the same flight, row for row
 
 
+def test_a_sitl_made_flight_refuses_a_vehicle_file_it_would_ignore(sitl_log, capsys):
+    """Its sidecar's options, every one of the vehicle it flew, would win over the file's."""
+    twin = Path(__file__).resolve().parents[2] / "sitl" / "vehicles" / "crazypad_e9.yaml"
+    assert main(["replay", str(sitl_log), "--vehicle", str(twin)]) == 2
+    err = capsys.readouterr().err
+    assert "SITL flight" in err and "--vehicle" in err and len(err.strip().splitlines()) == 1
+
+
 def test_a_sitl_flight_with_fast_motor_logs_replays_with_its_own_log_blocks(tmp_path):
     (tmp_path / "short.yaml").write_text(yaml.safe_dump(SHORT))
     log = tmp_path / "fast.csv"
