@@ -92,12 +92,21 @@ def battery_trace(path: str, t: np.ndarray, vbat: np.ndarray, motor_thrust_n: np
     return VoltageTrace(path, grid, v, thrust, float(grid[i0]), float(np.mean(v[:i0])))
 
 
+def open_sides(name: str, ci: Sequence[float]) -> list[str]:
+    """The sides ("below", "above") on which an interval of battery parameter ``name`` reaches the
+    end of `PLAUSIBLE`, where the logs leave it open (none for a parameter without a range)."""
+    if name not in PLAUSIBLE:
+        return []
+    lo, hi = PLAUSIBLE[name]
+    return [side for side, past in (("below", ci[0] <= lo), ("above", ci[1] >= hi)) if past]
+
+
 def _fitted_entry(name: str, value: float, ci: tuple[float, float], source: str) -> dict[str, object]:
     """A fitted parameter's entry. An interval that runs past `PLAUSIBLE` on a side says the logs
     leave the parameter open there (on one 26 s CrazyPAD log R1, τ1 and γ all are): it is cut at the
     range's end and the source says so, rather than reaching 10³⁰⁰ Ω."""
     lo, hi = PLAUSIBLE[name]
-    sides = [side for side, past in (("below", ci[0] < lo), ("above", ci[1] > hi)) if past]
+    sides = open_sides(name, ci)
     if sides:
         source += (f"; the interval runs past the plausible {lo:g}–{hi:g} {' and '.join(sides)}: these logs "
                    "leave it open there, and it is cut at the range's end")

@@ -297,7 +297,7 @@ def check_link(probe: Probe, opts: PreflightOptions) -> Check:
 
 def packets_per_s(blocks: Sequence[LogBlock], rate_hz: float) -> tuple[float, float]:
     """(log packets/s, setpoint packets/s) of one vehicle's flight."""
-    return sum(1000.0 / b.period_ms for b in blocks), rate_hz
+    return sum(b.rate_hz for b in blocks), rate_hz
 
 
 def check_log_budget(probe: Probe, opts: PreflightOptions) -> Check:

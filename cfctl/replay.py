@@ -39,7 +39,7 @@ import numpy as np
 from cfcore.control.firmware_pid import PositionLimits
 from cfcore.errors import InputError
 from cfcore.link.registry import LinkTarget, parse_target
-from cfcore.link.telemetry import LogBlock, telemetry_blocks
+from cfcore.link.telemetry import LogBlock, blocks_from_periods, telemetry_blocks
 from cfcore.units import G, rad
 from cfctl.flight import FlightResult, Mode
 from cfctl.flightlog import FlightLog, read_flight_log
@@ -434,11 +434,8 @@ def _recorded_telemetry(src: str, periods: object) -> tuple[LogBlock, ...]:
     recorded flew the default ones)."""
     if periods is None:
         return telemetry_blocks()
-    status = periods.get("status") if isinstance(periods, Mapping) else None
-    if not isinstance(status, int) or isinstance(status, bool) or status <= 0:
-        raise InputError(src, "telemetry_ms.status", f"{status!r} is not a log block period in ms")
     try:
-        return telemetry_blocks(1000.0 / status)
+        return blocks_from_periods(periods if isinstance(periods, Mapping) else {})
     except ValueError as exc:
         raise InputError(src, "telemetry_ms.status", str(exc)) from None
 

@@ -19,7 +19,7 @@ from rich.console import Console
 
 from cfcore.errors import AbortKind, InputError, SafetyAbort
 from cfcore.link.registry import LinkTarget, parse_target
-from cfcore.link.telemetry import TELEMETRY_BLOCKS, LogBlock
+from cfcore.link.telemetry import TELEMETRY_BLOCKS, LogBlock, block_periods
 from cfctl.controllers import HOST_CONTROLLERS, make_host_controller, params_summary
 from cfctl.flight import FlightOptions, FlightResult, FlightRunner, Mode
 from cfctl.mission import Mission
@@ -167,7 +167,7 @@ def make_runner(plan: FlightPlan, link, *, sleep_until=None, start_gate=None) ->
     options = FlightOptions(mode=plan.mode, controller=plan.controller, rate_hz=plan.rate_hz,
                             link_loss_timeout_s=plan.link_timeout_s)
     meta = {"params": {"path": str(plan.params_path), "values": params_summary(plan.params)},
-            "preflight": plan.preflight, "telemetry_ms": {b.name: b.period_ms for b in plan.telemetry},
+            "preflight": plan.preflight, "telemetry_ms": block_periods(plan.telemetry),
             **plan.meta}
     return FlightRunner(link, plan.mission, plan.log_path, options, host, meta=meta,
                         log_file=plan.log_file, sleep_until=sleep_until, start_gate=start_gate)

@@ -33,6 +33,10 @@ class LogBlock:
     variables: tuple[tuple[str, str], ...]
 
     @property
+    def rate_hz(self) -> float:
+        return 1000.0 / self.period_ms
+
+    @property
     def size_bytes(self) -> int:
         return sum(LOG_TYPE_SIZES[t] for _, t in self.variables)
 
@@ -54,9 +58,9 @@ TELEMETRY_BLOCKS: tuple[LogBlock, ...] = (
     )),
 )
 
-STATUS_HZ = 10.0
-"""The status block's default rate [Hz]: the battery, the supervisor and the motors change slowly
-against the flight, and every 10 Hz more is 10 packets/s more of the radio's budget."""
+STATUS_HZ = next(b.rate_hz for b in TELEMETRY_BLOCKS if b.name == "status")
+"""The status block's default rate [Hz] (10): the battery, the supervisor and the motors change
+slowly against the flight, and every 10 Hz more is 10 packets/s more of the radio's budget."""
 STATUS_RATES_HZ = (10.0, 20.0, 25.0, 50.0, 100.0)
 """Rates the status block can run at: cflib sends a block's period in 10 ms steps."""
 
@@ -70,6 +74,20 @@ def telemetry_blocks(status_hz: float = STATUS_HZ) -> tuple[LogBlock, ...]:
     period_ms = round(1000.0 / status_hz)
     return tuple(dataclasses.replace(b, period_ms=period_ms) if b.name == "status" else b
                  for b in TELEMETRY_BLOCKS)
+
+
+def block_periods(blocks: tuple[LogBlock, ...]) -> dict[str, int]:
+    """What a flight's sidecar records of its blocks (``telemetry_ms``): name → period [ms]."""
+    return {b.name: b.period_ms for b in blocks}
+
+
+def blocks_from_periods(periods: Mapping[str, object]) -> tuple[LogBlock, ...]:
+    """The blocks `block_periods` recorded (the status block's period is all that varies);
+    ``ValueError`` naming the period when it is not one `telemetry_blocks` makes."""
+    status = periods.get("status")
+    if not isinstance(status, int) or isinstance(status, bool) or status <= 0:
+        raise ValueError(f"status: {status!r} is not a log block period in ms")
+    return telemetry_blocks(1000.0 / status)
 
 
 def check_radio_budget(blocks: tuple[LogBlock, ...] = TELEMETRY_BLOCKS) -> None:

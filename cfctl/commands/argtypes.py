@@ -16,15 +16,19 @@ def _range_text(lo: float, hi: float, lo_open: bool, hi_open: bool, unit: str) -
     return f"{left}{lo:g}, {hi:g}{right}" + (f" {unit}" if unit else "")
 
 
+def _number(text: str, span: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number (valid: {span})") from None
+
+
 def real(lo: float, hi: float, unit: str = "", lo_open: bool = False, hi_open: bool = False):
     """A finite float in [lo, hi] (open ends with ``lo_open``/``hi_open``)."""
     span = _range_text(lo, hi, lo_open, hi_open, unit)
 
     def convert(text: str) -> float:
-        try:
-            x = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number (valid: {span})") from None
+        x = _number(text, span)
         inside = (lo < x if lo_open else lo <= x) and (x < hi if hi_open else x <= hi)
         if not math.isfinite(x) or not inside:
             raise argparse.ArgumentTypeError(f"{text!r} is outside {span}")
@@ -56,10 +60,7 @@ def one_of(values: tuple[float, ...], unit: str = ""):
     span = ", ".join(f"{v:g}" for v in values) + (f" {unit}" if unit else "")
 
     def convert(text: str) -> float:
-        try:
-            x = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number (valid: {span})") from None
+        x = _number(text, span)
         if x not in values:
             raise argparse.ArgumentTypeError(f"{text!r} is not one of {span}")
         return x

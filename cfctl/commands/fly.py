@@ -116,8 +116,7 @@ def _fly_swarm(args: argparse.Namespace, mission: Mission, params_path: Path, er
     for note in dict.fromkeys(notes):  # the parameter files' warnings, once each
         err.print(f"[yellow]warning:[/] {note}")
     result = fly_swarm(plan, console=err, live=live)
-    style = "green" if result.exit_code == 0 else "red"
-    err.print(f"[{style}]{result.outcome.value}[/]" + (f": {result.reason}" if result.reason else ""))
+    _print_outcome(result, err)
     for name, r in result.results.items():
         err.print(f"  {name}: " + (f"{r.outcome.value} ({r.rows} rows, max tilt "
                                    f"{units.deg(r.max_tilt_rad):.1f}°) {r.log_path}" if r else "error"))
@@ -129,9 +128,14 @@ def _fly_swarm(args: argparse.Namespace, mission: Mission, params_path: Path, er
     return result.exit_code
 
 
-def _print_result(result, console: Console) -> None:
+def _print_outcome(result, console: Console) -> None:
+    """The outcome line of a flight or a swarm (green when it exits 0), with its reason."""
     style = "green" if result.exit_code == 0 else "red"
     console.print(f"[{style}]{result.outcome.value}[/]" + (f": {result.reason}" if result.reason else ""))
+
+
+def _print_result(result, console: Console) -> None:
+    _print_outcome(result, console)
     console.print(f"log: {result.log_path} ({result.rows} rows), max tilt "
                   f"{units.deg(result.max_tilt_rad):.1f}°"
                   + (f", {result.overruns} late ticks skipped" if result.overruns else ""))

@@ -13,7 +13,7 @@ from cfcore.powertrain import FW_RELEASES, PROPS
 from cfcore.vehicle_file import write_vehicle_file
 from cfctl.commands.argtypes import integer, real
 from cfctl.identify import DEFAULT_FIT, FITTABLE, IdentifyOptions, identify
-from cfctl.identify_battery import PLAUSIBLE
+from cfctl.identify_battery import open_sides
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
@@ -73,8 +73,7 @@ def run(args: argparse.Namespace) -> int:
         if val is None:
             con.print(f"{name}: {p.get('source')}")
         elif ci:
-            bounds = PLAUSIBLE.get(name)
-            cut = bounds is not None and (ci[0] <= bounds[0] or ci[1] >= bounds[1])
+            cut = open_sides(name, ci)
             con.print(f"{name}: {val}  (95 % CI {ci}{', open: these logs do not bound it' if cut else ''})")
         else:
             con.print(f"{name}: {val}")
