@@ -3,9 +3,11 @@
 Sequence of a flight (each step logged, every tick a CSV row):
 
 1. wait for telemetry; refuse to start when the supervisor reports locked, crashed or tumbled;
+   log ``rest_s`` at rest (phase ``preflight``, motors off: the rest voltage identify needs);
 2. select the onboard controller (``stabilizer.controller``) and arm;
 3. clear the RPYT thrust lock with a zero-thrust setpoint, then hand priority to the high-level
-   commander (``notify_setpoint_stop``) and take off with it (if the mission asks to);
+   commander (``notify_setpoint_stop``) and take off with it (if the mission asks to; a take-off
+   the supervisor dropped is sent again, once: `FlightRunner._take_off`);
 4. fly the mission at the control rate: **host** mode runs the position controller here and
    sends roll/pitch/yaw-rate/thrust; **onboard** mode streams full-state setpoints; during a
    mission's ``idle`` segments (motors off on the ground) both stream stop setpoints;
@@ -119,6 +121,10 @@ class HostController:
              ) -> tuple[float, float, float, float, dict[str, float]]: ...
 
 
+MAX_REST_S = 60.0
+"""Longest rest before arming a flight may ask for [s]."""
+
+
 @dataclass(frozen=True)
 class FlightOptions:
     mode: Mode = Mode.HOST
@@ -128,6 +134,10 @@ class FlightOptions:
     link_loss_timeout_s: float = 0.5
     telemetry_wait_s: float = 5.0
     arming_timeout_s: float = 3.0
+    rest_s: float = 0.5
+    """Logged at rest before arming, motors off [s]: the rest voltage (``pm.vbat`` before motor
+    start) that `cfctl identify` reads a pack's charge from needs ≥ 0.3 s of it; 0.5 s holds five
+    samples of the status block's 10 Hz."""
     takeoff_settle_s: float = 1.0
     landing_settle_s: float = 1.0
     landed_wait_s: float = 3.0
@@ -244,6 +254,7 @@ class FlightRunner:
         self._low_batt_since: float | None = None
         self._fallback_since: float | None = None
         self._stops_sent = 0
+        self._takeoffs_resent = 0
         self._health = LinkHealth()
         spec = mission.spec  # frozen: its limits are read once, not every tick
         fence = spec.geofence
@@ -406,6 +417,8 @@ class FlightRunner:
             raise SafetyAbort(f"supervisor refuses flight (supervisor.info = {s.supervisor_info:#06x}:"
                               " locked, crashed or tumbled); reboot or recover the Crazyflie",
                               AbortKind.SUPERVISOR)
+        if self.options.rest_s > 0:
+            self._hl_phase("preflight", self.options.rest_s, None)
         if self.options.mode is Mode.ONBOARD:
             self.link.set_param("stabilizer.controller", CONTROLLER_IDS[self.options.controller])
         self.link.arm(True)
@@ -440,8 +453,31 @@ class FlightRunner:
             t += 0.02
             self._sleep_until(self._t0 + t)
 
+    def _take_off(self, height_m: float, duration_s: float) -> None:
+        """The high-level take-off, watched. One the supervisor dropped is sent again, once: a
+        vehicle still Landed from a flight before says "can fly", and 3 s after that landing
+        (``supervisor.landedTimeout``) it passes through Reset, which stops the high-level plan
+        and holds the motors off, so a take-off sent just then never lifts it. It ends on the
+        ground with its motors stopped (the supervisor may still count it flying, for the 2 s
+        after the last thrust) and can fly again a few supervisor ticks after the Reset."""
+        target = self.mission.reference(0.0)
+        hover = Reference(p=(target.p[0], target.p[1], height_m))
+        for attempt in (1, 2):
+            self.link.takeoff(height_m, duration_s)
+            self._hl_phase("takeoff", duration_s + self.options.takeoff_settle_s, hover)
+            s = self._fresh_state()
+            if s.z_m >= 0.5 * height_m:
+                return
+            if attempt == 1 and not any(s.motor_cmd):
+                self._takeoffs_resent += 1
+                self._wait_until_can_fly()
+                continue
+            raise SafetyAbort(f"the take-off did not happen: z = {s.z_m:.3f} m after {duration_s} s "
+                              f"(target {height_m} m, {attempt} take-off(s) sent)", AbortKind.TAKEOFF)
+
     def _hl_phase(self, phase: str, duration: float, ref_target: Reference | None) -> None:
-        """Log and watch while the high-level commander flies (take-off or landing)."""
+        """Log and watch while the host sends no setpoints: at rest before arming, or while the
+        high-level commander flies (take-off, landing)."""
         self._phase = phase
         t_start = self._now()
         for t in self._tick_times(t_start, duration):
@@ -540,15 +576,7 @@ class FlightRunner:
             if self._start_gate is not None:
                 self._start_gate()
             if spec.takeoff is not None:
-                self.link.takeoff(spec.takeoff.height_m, spec.takeoff.duration_s)
-                target = self.mission.reference(0.0)
-                hover = Reference(p=(target.p[0], target.p[1], spec.takeoff.height_m))
-                self._hl_phase("takeoff", spec.takeoff.duration_s + self.options.takeoff_settle_s, hover)
-                z = self._fresh_state().z_m
-                if z < 0.5 * spec.takeoff.height_m:
-                    raise SafetyAbort(f"the take-off did not happen: z = {z:.3f} m after "
-                                      f"{spec.takeoff.duration_s} s (target {spec.takeoff.height_m} m)",
-                                      AbortKind.TAKEOFF)
+                self._take_off(spec.takeoff.height_m, spec.takeoff.duration_s)
             early = self._fly_mission()
             if early:
                 outcome, reason, kind = Outcome.ABORTED, early, AbortKind.BATTERY.value
@@ -595,7 +623,7 @@ class FlightRunner:
         if outcome is not Outcome.ABORTED:
             kind = outcome.value
         self.log.close(outcome.value, reason=reason, kind=kind, overruns=self._overruns,
-                       stop_setpoints_sent=self._stops_sent,
+                       stop_setpoints_sent=self._stops_sent, takeoffs_resent=self._takeoffs_resent,
                        max_tilt_deg=units.deg(self._max_tilt), link=_health_dict(self.link))
         kept = self.log.flight_log() if isinstance(self.log, FlightLogRecorder) else None
         return FlightResult(outcome, reason, self.log.path, self.log.rows, self._overruns, self._max_tilt,

@@ -376,7 +376,7 @@ def plan_replay(path: str | Path, *, vehicle: str | Path | None = None, log_path
                        log_path=out, preflight=False, log_file=keep,
                        meta={"replay": {"of": str(log.path), "trajectory": rule,
                                         "motor_start_t_s": t_motor, "ground_z_m": ground_z}},
-                       telemetry=telemetry_blocks(REPLAY_STATUS_HZ))
+                       telemetry=telemetry_blocks(REPLAY_STATUS_HZ), rest_s=0.0)
     return Replay(log, plan, False, t_motor, ground_z, rule)
 
 
@@ -426,7 +426,8 @@ def _sitl_plan(log: FlightLog, sitl: Mapping[str, object], out: Path, keep: bool
                        rate_hz=float(rate) if isinstance(rate, (int, float)) else None,
                        preflight=bool(meta.get("preflight", True)), log_file=keep,
                        meta={"replay": {"of": src, "trajectory": "sitl plan"}},
-                       telemetry=_recorded_telemetry(src, meta.get("telemetry_ms")))
+                       telemetry=_recorded_telemetry(src, meta.get("telemetry_ms")),
+                       rest_s=_recorded_rest(src, meta.get("rest_s")))
 
 
 def _recorded_telemetry(src: str, periods: object) -> tuple[LogBlock, ...]:
@@ -438,6 +439,16 @@ def _recorded_telemetry(src: str, periods: object) -> tuple[LogBlock, ...]:
         return blocks_from_periods(periods if isinstance(periods, Mapping) else {})
     except ValueError as exc:
         raise InputError(src, "telemetry_ms.status", str(exc)) from None
+
+
+def _recorded_rest(src: str, rest: object) -> float:
+    """The rest before arming a SITL flight's sidecar records (``rest_s``; a log from before it
+    was recorded flew none)."""
+    if rest is None:
+        return 0.0
+    if isinstance(rest, bool) or not isinstance(rest, (int, float)):
+        raise InputError(src, "rest_s", f"not a number of seconds: {rest!r}")
+    return float(rest)
 
 
 # --- flying and comparing ---------------------------------------------------------------------------

@@ -21,7 +21,7 @@ from cfcore.errors import AbortKind, InputError, SafetyAbort
 from cfcore.link.registry import LinkTarget, parse_target
 from cfcore.link.telemetry import TELEMETRY_BLOCKS, LogBlock, block_periods
 from cfctl.controllers import HOST_CONTROLLERS, make_host_controller, params_summary
-from cfctl.flight import FlightOptions, FlightResult, FlightRunner, Mode
+from cfctl.flight import MAX_REST_S, FlightOptions, FlightResult, FlightRunner, Mode
 from cfctl.mission import Mission
 from cfctl.params import LoadedParams
 
@@ -50,6 +50,8 @@ class FlightPlan:
     """Warnings gathered while checking, printed once the flight is about to start."""
     telemetry: tuple[LogBlock, ...] = TELEMETRY_BLOCKS
     """The log blocks the flight requests (`cfcore.link.telemetry.telemetry_blocks`)."""
+    rest_s: float = FlightOptions.rest_s
+    """Logged at rest before arming [s] (`FlightOptions.rest_s`)."""
 
     @property
     def rate(self) -> float:
@@ -61,7 +63,8 @@ def plan_flight(mission: Mission, params: LoadedParams, params_path: Path, *,
                 log_path: Path, rate_hz: float | None = None, link_timeout_s: float = 0.5,
                 preflight: bool = True, log_file: bool = True, meta: Mapping[str, object] | None = None,
                 notes: tuple[str, ...] = (),
-                telemetry: tuple[LogBlock, ...] = TELEMETRY_BLOCKS) -> FlightPlan:
+                telemetry: tuple[LogBlock, ...] = TELEMETRY_BLOCKS,
+                rest_s: float = FlightOptions.rest_s) -> FlightPlan:
     """Check every input and every rule across them (module docstring); an `InputError` names
     the file or option at fault. Nothing is opened or printed."""
     sim = mission.spec.simulation
@@ -74,6 +77,8 @@ def plan_flight(mission: Mission, params: LoadedParams, params_path: Path, *,
     if not isinstance(target, LinkTarget):
         target = parse_target(target)
     notes = tuple(notes)
+    if not 0.0 <= rest_s <= MAX_REST_S:  # also NaN
+        raise InputError("--rest", f"{rest_s}", f"the rest before arming must be 0–{MAX_REST_S:g} s")
     if Mode(mode) is Mode.ONBOARD and controller == "ftsmc":
         from cfcore.app.generator import validate
 
@@ -83,7 +88,8 @@ def plan_flight(mission: Mission, params: LoadedParams, params_path: Path, *,
     elif sim.disturbance != "none" or sim.initial_state:
         notes += ("the mission's simulation settings are ignored on real hardware",)
     return FlightPlan(mission, params, Path(params_path), target, Mode(mode), controller, Path(log_path),
-                      rate_hz, link_timeout_s, preflight, log_file, dict(meta or {}), notes, tuple(telemetry))
+                      rate_hz, link_timeout_s, preflight, log_file, dict(meta or {}), notes, tuple(telemetry),
+                      float(rest_s))
 
 
 def with_mission_settings(target, mission: Mission):
@@ -120,7 +126,8 @@ def with_target(plan: FlightPlan, target: LinkTarget) -> FlightPlan:
     return plan_flight(plan.mission, plan.params, plan.params_path, target=target, mode=plan.mode,
                        controller=plan.controller, log_path=plan.log_path, rate_hz=plan.rate_hz,
                        link_timeout_s=plan.link_timeout_s, preflight=plan.preflight,
-                       log_file=plan.log_file, meta=plan.meta, notes=plan.notes, telemetry=plan.telemetry)
+                       log_file=plan.log_file, meta=plan.meta, notes=plan.notes, telemetry=plan.telemetry,
+                       rest_s=plan.rest_s)
 
 
 def fly_plan(plan: FlightPlan, *, console: Console | None = None, live: bool = False) -> FlightResult:
@@ -165,9 +172,9 @@ def make_runner(plan: FlightPlan, link, *, sleep_until=None, start_gate=None) ->
     ``start_gate``: waited on before the take-off)."""
     host = make_host_controller(plan.controller, plan.params) if plan.mode is Mode.HOST else None
     options = FlightOptions(mode=plan.mode, controller=plan.controller, rate_hz=plan.rate_hz,
-                            link_loss_timeout_s=plan.link_timeout_s)
+                            link_loss_timeout_s=plan.link_timeout_s, rest_s=plan.rest_s)
     meta = {"params": {"path": str(plan.params_path), "values": params_summary(plan.params)},
-            "preflight": plan.preflight, "telemetry_ms": block_periods(plan.telemetry),
+            "preflight": plan.preflight, "telemetry_ms": block_periods(plan.telemetry), "rest_s": plan.rest_s,
             **plan.meta}
     return FlightRunner(link, plan.mission, plan.log_path, options, host, meta=meta,
                         log_file=plan.log_file, sleep_until=sleep_until, start_gate=start_gate)

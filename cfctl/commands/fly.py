@@ -14,7 +14,7 @@ from cfcore import units
 from cfcore.errors import InputError
 from cfcore.link.telemetry import telemetry_blocks
 from cfctl.commands.argtypes import CONTROLLER_HELP, MODE_HELP, add_motor_log_hz, real
-from cfctl.flight import Mode
+from cfctl.flight import MAX_REST_S, FlightOptions, Mode
 from cfctl.link import default_uri, parse_target
 from cfctl.mission import Mission, load_mission
 from cfctl.outputpath import output_dir, output_file
@@ -43,6 +43,9 @@ def add_parser(sub) -> argparse.ArgumentParser:
     add_motor_log_hz(p)
     p.add_argument("--link-timeout", type=real(0.05, 10.0, "s"), default=0.5,
                    help="seconds without telemetry before the flight is stopped (default 0.5)")
+    p.add_argument("--rest", type=real(0.0, MAX_REST_S, "s"), default=FlightOptions.rest_s,
+                   help=f"seconds logged at rest before arming, motors off (default "
+                        f"{FlightOptions.rest_s:g}: the rest voltage `cfctl identify` fits the battery from)")
     p.add_argument("--no-live", action="store_true", help="no live view (for scripts)")
     p.add_argument("--skip-preflight", action="store_true",
                    help="fly without the go/no-go checks of `cfctl preflight`")
@@ -89,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
     plan = plan_flight(mission, params, params_path, target=target, mode=Mode(args.mode),
                        controller=args.controller, log_path=_log_path(args.log, mission), rate_hz=args.rate,
                        link_timeout_s=args.link_timeout, preflight=not args.skip_preflight,
-                       notes=tuple(notes), telemetry=telemetry_blocks(args.motor_log_hz))
+                       notes=tuple(notes), telemetry=telemetry_blocks(args.motor_log_hz), rest_s=args.rest)
     result = fly_plan(plan, console=err, live=live)
     _print_result(result, err)
     return result.exit_code
@@ -112,7 +115,8 @@ def _fly_swarm(args: argparse.Namespace, mission: Mission, params_path: Path, er
     plan = plan_swarm(mission, load, params_path, uris=args.uri or (), base=default_uri(),
                       mode=Mode(args.mode), controller=args.controller, log_dir=log_dir,
                       rate_hz=args.rate, link_timeout_s=args.link_timeout,
-                      preflight=not args.skip_preflight, telemetry=telemetry_blocks(args.motor_log_hz))
+                      preflight=not args.skip_preflight, telemetry=telemetry_blocks(args.motor_log_hz),
+                      rest_s=args.rest)
     for note in dict.fromkeys(notes):  # the parameter files' warnings, once each
         err.print(f"[yellow]warning:[/] {note}")
     result = fly_swarm(plan, console=err, live=live)

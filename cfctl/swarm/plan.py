@@ -17,7 +17,7 @@ from pathlib import Path
 from cfcore.errors import InputError
 from cfcore.link.registry import LinkTarget, parse_target
 from cfcore.link.telemetry import TELEMETRY_BLOCKS, LogBlock
-from cfctl.flight import Mode
+from cfctl.flight import FlightOptions, Mode
 from cfctl.mission import Mission, SeparationRule, placed, start_heading, start_position
 from cfctl.session import FlightPlan, plan_flight
 
@@ -56,7 +56,8 @@ def plan_swarm(mission: Mission, load_params, default_params: Path, *, uris: Seq
                base: LinkTarget | str = "sitl://", mode: Mode = Mode.HOST, controller: str = "ftsmc",
                log_dir: Path, rate_hz: float | None = None, link_timeout_s: float = 0.5,
                preflight: bool = True, notes: tuple[str, ...] = (),
-               telemetry: tuple[LogBlock, ...] = TELEMETRY_BLOCKS) -> SwarmPlan:
+               telemetry: tuple[LogBlock, ...] = TELEMETRY_BLOCKS,
+               rest_s: float = FlightOptions.rest_s) -> SwarmPlan:
     """Check a swarm mission into a `SwarmPlan`; an `InputError` names the mission field or the
     option at fault. ``load_params(path)`` reads a controller parameter file (cached per path);
     ``base`` is the virtual swarm's vehicle (a target, or a ``sitl://`` URI parsed once)."""
@@ -95,7 +96,7 @@ def plan_swarm(mission: Mission, load_params, default_params: Path, *, uris: Seq
                            controller=v.controller or controller, log_path=log_dir / f"{v.name}.csv",
                            rate_hz=rate_hz, link_timeout_s=link_timeout_s, preflight=preflight,
                            meta={"swarm": {"vehicle": v.name, "index": i, "of": len(vehicles)}},
-                           notes=notes if i == 0 else (), telemetry=telemetry)
+                           notes=notes if i == 0 else (), telemetry=telemetry, rest_s=rest_s)
         members.append(SwarmMember(v.name, plan, start_position(mission, v), start_heading(mission, v)))
     return SwarmPlan(mission, tuple(members), mission.spec.separation, Path(log_dir),
                      lockstep=targets[0].simulated, preflight=preflight)

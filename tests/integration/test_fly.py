@@ -57,7 +57,7 @@ def test_paper_step_mission_reaches_every_step(tmp_path, mode, controller, uri):
         assert np.isfinite(log[c][mission]).all(), c
     # the flight starts and ends on the ground, around the mission
     phases = list(dict.fromkeys(log["phase"]))
-    assert phases == ["takeoff", "mission", "landing"]
+    assert phases == ["preflight", "takeoff", "mission", "landing"]  # preflight: at rest, motors off
     assert log["z_m"][0] < 0.05 and log["z_m"][-1] < 0.05
     # the high-level commander's take-off really lifted the vehicle before the mission began
     takeoff = log.phase_mask("takeoff")

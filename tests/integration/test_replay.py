@@ -10,6 +10,7 @@ import math
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -59,8 +60,9 @@ def test_a_sitl_made_flight_replays_exactly(sitl_log):
     res = fly_replay(rp)
     assert res.metrics == {**dict.fromkeys(METRICS, 0.0), "low_voltage_time_error_s": None}
     real = read_flight_log(sitl_log)
-    for col in ("t_s", "x_m", "z_m", "vbat_v", "m1_cmd"):
-        assert list(res.sim[col]) == list(real[col]), col  # the same flight, row for row
+    assert real.meta["rest_s"] > 0 and res.sim.meta["rest_s"] == real.meta["rest_s"]
+    for col in ("t_s", "x_m", "z_m", "vbat_v", "m1_cmd"):  # the same flight, row for row (NaN: no
+        np.testing.assert_array_equal(res.sim[col], real[col], err_msg=col)  # battery reading yet)
 
 
 def test_a_sitl_made_flight_refuses_a_vehicle_file_it_would_ignore(sitl_log, capsys):

@@ -111,7 +111,7 @@ def test_crossing_paths_end_by_the_separation_rule_with_no_overlap(tmp_path):
         log = read_flight_log(out / f"{name}.csv")
         assert log.meta["kind"] == "separation"
         phases = list(dict.fromkeys(log["phase"]))
-        assert phases == ["takeoff", "mission", "hold", "landing"]
+        assert phases == ["preflight", "takeoff", "mission", "hold", "landing"]
         assert log["z_true_m"][-1] < 0.05  # landed, not dropped: the last rows are the landing
         hold = log.phase_mask("hold")
         # held where the rule found it: it moved a few centimetres braking, not on to the crossing

@@ -63,5 +63,5 @@ def test_the_separation_rule_resolves_the_crossing_over_real_time_links(tmp_path
     for name in ("cf_a", "cf_b"):
         log = read_flight_log(out / f"{name}.csv")
         assert log.meta["kind"] == "separation"
-        assert list(dict.fromkeys(log["phase"])) == ["takeoff", "mission", "hold", "landing"]
+        assert list(dict.fromkeys(log["phase"])) == ["preflight", "takeoff", "mission", "hold", "landing"]
         assert log["z_m"][-1] < 0.05

@@ -8,6 +8,7 @@ import csv
 import pytest
 import yaml
 
+from cfcore.errors import InputError
 from cfctl.cli import main
 from cfctl.identify import IdentifyOptions, identify
 from sitl.config import SitlConfig
@@ -215,3 +216,18 @@ def test_motor_commands_logged_at_10_hz_leave_the_lag_open(flown, capsys):
     assert main(["identify", str(flown["10"]), "--fit", "tau"]) == 2
     err = capsys.readouterr().err
     assert "m1_cmd" in err and "100 ms" in err and "--motor-log-hz 100" in err
+
+
+def test_the_battery_is_fitted_from_a_cfctl_flight_log(flown, tmp_path):
+    """`cfctl fly` logs half a second at rest before arming, the rest voltage the fit starts the
+    pack's charge from; without it (``--rest 0``) the log starts 0.1 s before motor start."""
+    true_r0 = SitlConfig.from_uri("sitl://?profile=ideal").model.battery_r_int_ohm
+    r = identify([flown["10"]], IdentifyOptions(fit=("r_int",)))
+    assert r.parameters["r_int"]["value"] == pytest.approx(true_r0, rel=0.05)
+    lo, hi = r.parameters["r_int"]["ci95"]
+    assert lo < true_r0 < hi
+    no_rest = tmp_path / "no_rest.csv"
+    assert main(["fly", str(flown["10"].parent / "short.yaml"), "--uri", "sitl://?profile=ideal&mass=0.032",
+                 "--no-live", "--rest", "0", "--log", str(no_rest)]) == 0
+    with pytest.raises(InputError, match="before motor start"):
+        identify([no_rest], IdentifyOptions(fit=("r_int",)))

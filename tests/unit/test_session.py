@@ -82,6 +82,10 @@ def test_rules_across_the_inputs_name_the_file_or_option(tmp_path, params):
     with pytest.raises(InputError, match="--controller"):
         plan_flight(load_mission(_mission(tmp_path)), params, PARAMS, target="sitl://",
                     controller="lqr", log_path=tmp_path / "f.csv")
+    for rest in (-0.1, float("nan"), 61.0):
+        with pytest.raises(InputError, match="--rest"):
+            plan_flight(load_mission(_mission(tmp_path)), params, PARAMS, target="sitl://", rest_s=rest,
+                        log_path=tmp_path / "f.csv")
     with pytest.raises(InputError) as e:  # a mission's value out of the option's range names the mission
         plan_flight(load_mission(_mission(tmp_path, initial_state={"x": 500, "y": 0, "z": 0})),
                     params, PARAMS, target="sitl://", mode=Mode.HOST, log_path=tmp_path / "f.csv")
