@@ -66,6 +66,9 @@ DEFAULT_FIT = (*MOTOR_KEYS, *DEFAULT_BATTERY)
 column they lack)."""
 CMD = tuple(f"m{i}_cmd" for i in range(1, 5))
 PWM = tuple(f"m{i}_pwm" for i in range(1, 5))
+MOTOR_SIGNALS = ("pwm", "command")
+"""What a log's ``m*_cmd`` (the firmware's ``motor.mX``) holds: the PWM after battery compensation
+(firmware ≥ 2022.12) or the mixer's command before it (≤ 2022.09)."""
 
 ARM_LEVER_M = 0.046 * 0.707106781
 """Moment arm about x and y of a Crazyflie 2.x [m] (FW ``ARM_LENGTH``·cos 45°), for the
@@ -88,6 +91,9 @@ class IdentifyOptions:
     options, else detected from ``m*_pwm`` vs ``m*_cmd``, else 2025.02 (every release to 2025.02)."""
     prop: str | None = None
     """Propellers fitted (`cfcore.powertrain.PROPS`); None: the sidecar's, else ``legacy``."""
+    motor_signal: str | None = None
+    """What ``m*_cmd`` holds (`MOTOR_SIGNALS`); None: `_commands_are_pwm`'s rule. ``m*_pwm``
+    columns, where logged, are the PWM either way."""
     pwm_bits: int = 8
     folds: int = 5
     bootstrap: int = 400
@@ -236,10 +242,20 @@ def load_flight(path: str | Path, opts: IdentifyOptions, log: FlightLog | None =
     cmd = np.column_stack(cmds)
     z = np.asarray(log["z_m"], dtype=float)
     pwms = [_col(log, c) for c in PWM]
-    if _commands_are_pwm(log, pwms):
-        pwms = cmds
-        notes.append("m*_cmd read as the PWM after battery compensation: a cfctl flight log holds the "
-                     "firmware's motor.mX, which is that since 2022.12 (FW motors.c motor_ratios)")
+    if opts.motor_signal not in (None, *MOTOR_SIGNALS):
+        raise InputError("--motor-signal", str(opts.motor_signal),
+                         f"choose one of {', '.join(MOTOR_SIGNALS)}")
+    if all(p is None for p in pwms):
+        if opts.motor_signal == "pwm" or (opts.motor_signal is None and _commands_are_pwm(log, pwms)):
+            pwms = cmds
+            why = ("as --motor-signal pwm says" if opts.motor_signal else
+                   "a cfctl flight log holds the firmware's motor.mX")
+            notes.append(f"m*_cmd read as the PWM after battery compensation, {why}: motor.mX is that "
+                         "since firmware 2022.12 (FW motors.c motor_ratios)")
+        elif opts.motor_signal is None:
+            notes.append("m*_cmd read as the mixer's command before battery compensation (motor.mX up to "
+                         "firmware 2022.09); a log of firmware 2022.12 or later holds the PWM there: "
+                         "give --motor-signal pwm")
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
     spinning = np.isfinite(cmd) & (cmd > 0)
     """Per motor and row: the motor runs (its thrust counts for the current)."""
@@ -655,7 +671,8 @@ def identify(paths: Sequence[str | Path], opts: IdentifyOptions = IdentifyOption
     e_base = None
     if opts.baseline:
         base_opts = IdentifyOptions(fit=("motor_eff",), fw_release=opts.fw_release, prop=opts.prop,
-                                    pwm_bits=opts.pwm_bits, window_s=opts.window_s, min_z_m=opts.min_z_m)
+                                    motor_signal=opts.motor_signal, pwm_bits=opts.pwm_bits,
+                                    window_s=opts.window_s, min_z_m=opts.min_z_m)
         e_base = fit_efficiency_mass(window_stats([load_flight(p, base_opts) for p in opts.baseline]))[0]
     flights_out = []
     for k, f in enumerate(flights):

@@ -12,7 +12,7 @@ from cfcore.errors import InputError
 from cfcore.powertrain import FW_RELEASES, PROPS
 from cfcore.vehicle_file import write_vehicle_file
 from cfctl.commands.argtypes import integer, real
-from cfctl.identify import DEFAULT_FIT, FITTABLE, IdentifyOptions, identify
+from cfctl.identify import DEFAULT_FIT, FITTABLE, MOTOR_SIGNALS, IdentifyOptions, identify
 from cfctl.identify_battery import open_sides
 
 
@@ -40,6 +40,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
                         "else 2025.02)")
     p.add_argument("--prop", choices=list(PROPS), default=None, help="propellers fitted (default: the "
                    "sidecar's, else legacy)")
+    p.add_argument("--motor-signal", choices=list(MOTOR_SIGNALS), default=None,
+                   help="what m*_cmd (motor.mX) holds: pwm, the PWM after battery compensation (firmware "
+                        "2022.12 and later), or command, the mixer's command (up to 2022.09); default: pwm "
+                        "for a cfctl flight log, command for an imported one; m*_pwm columns win")
     p.add_argument("--baseline", metavar="LOG", nargs="+", default=(),
                    help="normal-condition logs of the same airframe: efficiencies also relative to theirs")
     p.add_argument("--folds", type=integer(2, 50), default=5, help="holdout folds over flights (default 5)")
@@ -59,7 +63,8 @@ def run(args: argparse.Namespace) -> int:
     if out is not None and not out.parent.is_dir():
         raise InputError("--out", str(out), "its folder does not exist")
     result = identify(args.logs, IdentifyOptions(fit=fit, fw_release=args.fw_release, prop=args.prop,
-                                                 folds=args.folds, seed=args.seed, mass_kg=args.mass,
+                                                 motor_signal=args.motor_signal, folds=args.folds,
+                                                 seed=args.seed, mass_kg=args.mass,
                                                  baseline=tuple(args.baseline)))
     if out is not None:
         write_vehicle_file(out, result.vehicle_file(args.name or out.stem))
