@@ -92,8 +92,8 @@ class IdentifyOptions:
     prop: str | None = None
     """Propellers fitted (`cfcore.powertrain.PROPS`); None: the sidecar's, else ``legacy``."""
     motor_signal: str | None = None
-    """What ``m*_cmd`` holds (`MOTOR_SIGNALS`); None: `_commands_are_pwm`'s rule. ``m*_pwm``
-    columns, where logged, are the PWM either way."""
+    """What ``m*_cmd`` holds (`MOTOR_SIGNALS`); None: the PWM, unless the log has ``m*_pwm``
+    columns (a firmware up to 2022.09 logged both), which are the PWM either way."""
     pwm_bits: int = 8
     folds: int = 5
     bootstrap: int = 400
@@ -172,15 +172,10 @@ def _sidecar_sitl(log: FlightLog) -> dict:
     return s if isinstance(s, dict) else {}
 
 
-def _commands_are_pwm(log: FlightLog, pwms: Sequence[np.ndarray | None]) -> bool:
-    """Whether ``m*_cmd`` holds the PWM the motors get rather than the mixer's command. The
-    firmware's ``motor.mX`` is the PWM after battery compensation since release 2022.12 (FW
-    ``motors.c``, ``motor_ratios``; every release the SITL emulates logs it so); up to 2022.09 it
-    was the mixer's command and the PWM was ``pwm.mX_pwm``, which `cfctl import` puts in ``m*_pwm``. A log
-    with ``m*_pwm`` columns is of the older kind; a cfctl flight log (its sidecar names the URI it
-    flew, and no import source) holds ``motor.mX`` of the newer."""
+def _flown_by_cfctl(log: FlightLog) -> bool:
+    """A cfctl flight log: its sidecar names the URI it flew and no import source."""
     meta = log.meta if isinstance(log.meta, dict) else {}
-    return all(p is None for p in pwms) and "uri" in meta and "source" not in meta
+    return "uri" in meta and "source" not in meta
 
 
 def _detect_release(log: FlightLog) -> str | None:
@@ -245,17 +240,19 @@ def load_flight(path: str | Path, opts: IdentifyOptions, log: FlightLog | None =
     if opts.motor_signal not in (None, *MOTOR_SIGNALS):
         raise InputError("--motor-signal", str(opts.motor_signal),
                          f"choose one of {', '.join(MOTOR_SIGNALS)}")
-    if all(p is None for p in pwms):
-        if opts.motor_signal == "pwm" or (opts.motor_signal is None and _commands_are_pwm(log, pwms)):
-            pwms = cmds
-            why = ("as --motor-signal pwm says" if opts.motor_signal else
-                   "a cfctl flight log holds the firmware's motor.mX")
-            notes.append(f"m*_cmd read as the PWM after battery compensation, {why}: motor.mX is that "
-                         "since firmware 2022.12 (FW motors.c motor_ratios)")
-        elif opts.motor_signal is None:
-            notes.append("m*_cmd read as the mixer's command before battery compensation (motor.mX up to "
-                         "firmware 2022.09); a log of firmware 2022.12 or later holds the PWM there: "
-                         "give --motor-signal pwm")
+    if all(p is None for p in pwms) and opts.motor_signal != "command":
+        # motor.mX is the PWM after battery compensation since firmware 2022.12 (FW motors.c,
+        # motor_ratios), the mixer's command before it up to 2022.09, when pwm.mX_pwm held the PWM
+        pwms = cmds
+        if opts.motor_signal == "pwm":
+            notes.append("m*_cmd read as the PWM after battery compensation, as --motor-signal pwm says")
+        elif _flown_by_cfctl(log):
+            notes.append("m*_cmd read as the PWM after battery compensation: a cfctl flight log holds "
+                         "the firmware's motor.mX, which is that since firmware 2022.12")
+        else:
+            notes.append("m*_cmd read as the PWM after battery compensation, motor.mX since firmware "
+                         "2022.12; a log of firmware 2022.09 or earlier without m*_pwm holds the mixer's "
+                         "command there: give --motor-signal command")
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
     spinning = np.isfinite(cmd) & (cmd > 0)
     """Per motor and row: the motor runs (its thrust counts for the current)."""

@@ -42,8 +42,8 @@ def add_parser(sub) -> argparse.ArgumentParser:
                    "sidecar's, else legacy)")
     p.add_argument("--motor-signal", choices=list(MOTOR_SIGNALS), default=None,
                    help="what m*_cmd (motor.mX) holds: pwm, the PWM after battery compensation (firmware "
-                        "2022.12 and later), or command, the mixer's command (up to 2022.09); default: pwm "
-                        "for a cfctl flight log, command for an imported one; m*_pwm columns win")
+                        "2022.12 and later, the default), or command, the mixer's command (up to 2022.09); "
+                        "m*_pwm columns, where logged, are the PWM either way")
     p.add_argument("--baseline", metavar="LOG", nargs="+", default=(),
                    help="normal-condition logs of the same airframe: efficiencies also relative to theirs")
     p.add_argument("--folds", type=integer(2, 50), default=5, help="holdout folds over flights (default 5)")

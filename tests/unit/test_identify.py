@@ -235,9 +235,9 @@ def test_the_battery_is_fitted_from_a_cfctl_flight_log(flown, tmp_path):
 
 
 def test_an_imported_log_says_what_its_motor_columns_hold(flown, tmp_path):
-    """A log without m*_pwm and not flown by cfctl (an import: its sidecar has a ``source``) is read
-    as the mixer's commands of firmware ≤ 2022.09, with a note; ``motor_signal="pwm"`` reads it as
-    the PWM of today's firmware, as the cfctl log it was made from is read."""
+    """A log without m*_pwm, imported (its sidecar has a ``source``), is read as the PWM of
+    firmware ≥ 2022.12, as the cfctl log it was made from is, with a note naming the option for an
+    older firmware; ``motor_signal="command"`` reads it through the battery compensation."""
     src = flown["100"]
     log = tmp_path / "imported.csv"
     shutil.copy(src, log)
@@ -245,12 +245,10 @@ def test_an_imported_log_says_what_its_motor_columns_hold(flown, tmp_path):
     meta = {k: v for k, v in meta.items() if k not in ("uri", "sitl")} | {"source": str(src)}
     log.with_suffix(".meta.yaml").write_text(yaml.safe_dump(meta))
     fit = ("motor_eff", "mass")
-    as_commands = identify([log], IdentifyOptions(fit=fit, bootstrap=10))
-    assert as_commands.parameters["mass"]["value"] > 1.05 * 0.032  # read through the compensation
-    assert any("--motor-signal pwm" in n for n in as_commands.flights[0]["notes"])
-    as_pwm = identify([log], IdentifyOptions(fit=fit, bootstrap=10, motor_signal="pwm"))
+    as_pwm = identify([log], IdentifyOptions(fit=fit, bootstrap=10))
     assert as_pwm.parameters["mass"]["value"] == pytest.approx(0.032, rel=0.02)
-    cfctl_log = identify([src], IdentifyOptions(fit=fit, bootstrap=10, motor_signal="command"))
-    assert cfctl_log.parameters["mass"]["value"] > 1.05 * 0.032
+    assert any("--motor-signal command" in n for n in as_pwm.flights[0]["notes"])
+    as_commands = identify([log], IdentifyOptions(fit=fit, bootstrap=10, motor_signal="command"))
+    assert as_commands.parameters["mass"]["value"] > 1.05 * 0.032  # read through the compensation
     with pytest.raises(InputError, match="--motor-signal"):
         identify([log], IdentifyOptions(fit=fit, motor_signal="mixer"))
