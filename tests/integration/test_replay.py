@@ -87,6 +87,11 @@ def test_a_sitl_flight_with_fast_motor_logs_replays_with_its_own_log_blocks(tmp_
     meta_path_for(log).write_text(yaml.safe_dump(bad))
     with pytest.raises(InputError, match="telemetry_ms.status"):
         plan_replay(log)
+    bad = yaml.safe_load(meta_path_for(log).read_text())
+    bad["telemetry_ms"]["status"], bad["rest_s"] = 10, -1.0
+    meta_path_for(log).write_text(yaml.safe_dump(bad))
+    with pytest.raises(InputError, match="rest_s"):
+        plan_replay(log)
 
 
 def test_a_craciun_flight_replays_within_loose_bounds(real_logs):
