@@ -15,6 +15,7 @@ import pytest
 from cfcore.link.base import SUP_CAN_FLY, SUP_FLYING, SUP_LOCKED
 from cfctl.link.cflib_link import CflibLink
 from sitl.server import CrtpServer
+from tests.signals import default_signal_handling
 
 pytest.importorskip("sitl.vehicle", reason="needs the real VirtualCrazyflie")
 
@@ -108,7 +109,7 @@ def test_watchdog_levels_then_locks(server):
 def test_cli_serve_until_signal(sig):
     proc = subprocess.Popen([sys.executable, "-m", "cfctl", "sitl", "serve", "--port", "0"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                            env={**os.environ, "PYTHONUNBUFFERED": "1"}, preexec_fn=default_signal_handling)
     try:
         uri = proc.stdout.readline().strip()
         assert uri.startswith("udp://127.0.0.1:")

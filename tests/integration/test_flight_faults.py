@@ -20,6 +20,7 @@ import yaml
 from cfcore.errors import LinkError
 from cfctl.cli import main
 from cfctl.flightlog import meta_path_for
+from tests.signals import default_signal_handling
 
 ROOT = Path(__file__).resolve().parents[2]
 MISSION = str(ROOT / "missions" / "hover.yaml")
@@ -55,7 +56,7 @@ def test_signals_mid_flight_stop_and_close_the_log(tmp_path):
             [sys.executable, "-m", "cfctl", "fly", MISSION, "--no-live", "--uri", "sitl://?realtime=1",
              "--log", str(log)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
             env=dict(os.environ, PYTHONUNBUFFERED="1"),
-            preexec_fn=lambda: [signal.signal(s, signal.SIG_DFL) for s in (signal.SIGINT, signal.SIGHUP)]))
+            preexec_fn=default_signal_handling))
     deadline = time.monotonic() + 40
     pending = dict(flights)
     while pending and time.monotonic() < deadline:
@@ -113,6 +114,7 @@ def test_disk_full_mid_flight_stops_whole_rows_final_sidecar(tmp_path, monkeypat
         return FullDisk(f, 60_000) if str(path) == str(log) else f
 
     monkeypatch.setattr(flightlog, "open", opener, raising=False)
+    monkeypatch.setenv("COLUMNS", "1000")  # the console would wrap the long tmp path mid-name
     code = main(["fly", MISSION, "--no-live", "--log", str(log)])
     err = capsys.readouterr().err
     assert code == 1, err
@@ -140,7 +142,8 @@ def _small_tmpfs(where: Path, size: str):
 
 
 @pytest.mark.skipif(os.geteuid() != 0 or not shutil.which("mount"), reason="needs root to mount a tmpfs")
-def test_disk_full_on_a_real_small_tmpfs(tmp_path, capsys):
+def test_disk_full_on_a_real_small_tmpfs(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("COLUMNS", "1000")  # one line per message, however long the tmp path
     with _small_tmpfs(tmp_path / "small", "96k") as mnt:
         log = mnt / "f.csv"
         code = main(["fly", MISSION, "--no-live", "--log", str(log)])
@@ -181,6 +184,7 @@ def test_disk_full_before_the_first_row_leaves_nothing(tmp_path, monkeypatch, ca
         return FullDisk(f, budget) if str(path) == str(log) else f
 
     monkeypatch.setattr(flightlog, "open", opener, raising=False)
+    monkeypatch.setenv("COLUMNS", "1000")  # the console would wrap the long tmp path mid-name
     code = main(["fly", MISSION, "--no-live", "--log", str(log)])
     _refused_before_the_flight(log, capsys, code)
 
@@ -198,6 +202,7 @@ def test_disk_full_for_the_sidecar_leaves_nothing(tmp_path, monkeypatch, capsys)
         return real_open(path, mode, *args, **kwargs)
 
     monkeypatch.setattr(flightlog, "open", opener, raising=False)
+    monkeypatch.setenv("COLUMNS", "1000")  # the console would wrap the long tmp path mid-name
     code = main(["fly", MISSION, "--no-live", "--log", str(log)])
     _refused_before_the_flight(log, capsys, code)
 

@@ -13,6 +13,7 @@ import pytest
 from cfctl.cli import main
 from cfctl.flightlog import read_flight_log
 from cfctl.mission import load_mission
+from tests.signals import default_signal_handling
 
 STEP_ENDS = (4.95, 9.95, 14.95, 19.95, 24.95)
 """Mission times just before each reference change of missions/paper_step.yaml (and its end)."""
@@ -108,7 +109,7 @@ def test_ctrl_c_sends_stop_and_exits_130(tmp_path):
         [sys.executable, "-m", "cfctl", "fly", "missions/paper_step.yaml", "--no-live",
          "--uri", "sitl://?realtime=0.5", "--log", str(log)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env, text=True,
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        preexec_fn=default_signal_handling)
     deadline = time.monotonic() + 45
     rows = 0
     while time.monotonic() < deadline and proc.poll() is None:

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.signals import default_signal_handling
+
 ROOT = Path(__file__).resolve().parents[2]
 HANG_S = 60.0
 POLL_S = 0.001
@@ -45,7 +47,8 @@ def _signal_early(argv: list[str], sig: int, tmp_path: Path) -> tuple[int, str, 
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     env.pop("CFCTL_DEBUG", None)
     proc = subprocess.Popen([sys.executable, "-m", "cfctl", *argv], cwd=tmp_path, env=env,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_signal_handling)
     try:
         term_bit = 1 << (signal.SIGTERM - 1)
         deadline = time.monotonic() + HANG_S

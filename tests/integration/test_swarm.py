@@ -17,6 +17,7 @@ from cfcore.separation import Ellipsoid, separation
 from cfctl.cli import main
 from cfctl.flightlog import read_flight_log
 from cfctl.preflight import Status, check_shared_radios
+from tests.signals import default_signal_handling
 
 NAMES = ("cf1", "cf2", "cf3", "cf4")
 OFFSETS = {"cf1": (-0.5, 0.5), "cf2": (0.5, 0.5), "cf3": (0.5, -0.5), "cf4": (-0.5, -0.5)}
@@ -220,7 +221,8 @@ def test_a_signal_stops_every_vehicle_and_closes_every_log(tmp_path, sig, code, 
     env = {**os.environ, "CFCTL_URI": "sitl://?realtime=1"}
     proc = subprocess.Popen([sys.executable, "-m", "cfctl", "fly", "missions/swarm_conflict.yaml",
                              "--no-live", "--log", str(out)], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_signal_handling)
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         if (out / "cf_b.csv").exists() and len((out / "cf_b.csv").read_text().splitlines()) > 150:

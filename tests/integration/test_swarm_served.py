@@ -11,13 +11,15 @@ from test_fly import step_end_errors
 from test_swarm import NAMES, OFFSETS, fly_swarm
 
 from cfctl.flightlog import read_flight_log
+from tests.signals import default_signal_handling
 
 
 def _served(mission: str):
     """`cfctl sitl serve --formation MISSION` on free ports (its URIs on stdout, one a line)."""
     return subprocess.Popen([sys.executable, "-m", "cfctl", "sitl", "serve", "--port", "0",
                              "--formation", mission, "--profile", "ideal"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=default_signal_handling)
 
 
 @pytest.mark.slow
