@@ -125,6 +125,12 @@ MAX_REST_S = 60.0
 """Longest rest before arming a flight may ask for [s]."""
 
 
+def valid_rest_s(rest_s: object) -> bool:
+    """Whether ``rest_s`` is a rest before arming a flight may have: 0–`MAX_REST_S` seconds."""
+    return (isinstance(rest_s, (int, float)) and not isinstance(rest_s, bool)
+            and 0.0 <= rest_s <= MAX_REST_S)  # NaN fails the comparison
+
+
 @dataclass(frozen=True)
 class FlightOptions:
     mode: Mode = Mode.HOST

@@ -244,15 +244,12 @@ def load_flight(path: str | Path, opts: IdentifyOptions, log: FlightLog | None =
         # motor.mX is the PWM after battery compensation since firmware 2022.12 (FW motors.c,
         # motor_ratios), the mixer's command before it up to 2022.09, when pwm.mX_pwm held the PWM
         pwms = cmds
-        if opts.motor_signal == "pwm":
-            notes.append("m*_cmd read as the PWM after battery compensation, as --motor-signal pwm says")
-        elif _flown_by_cfctl(log):
-            notes.append("m*_cmd read as the PWM after battery compensation: a cfctl flight log holds "
-                         "the firmware's motor.mX, which is that since firmware 2022.12")
-        else:
-            notes.append("m*_cmd read as the PWM after battery compensation, motor.mX since firmware "
-                         "2022.12; a log of firmware 2022.09 or earlier without m*_pwm holds the mixer's "
-                         "command there: give --motor-signal command")
+        why = ("as --motor-signal pwm says" if opts.motor_signal == "pwm" else
+               "a cfctl flight log holds the firmware's motor.mX, which is that since firmware 2022.12"
+               if _flown_by_cfctl(log) else
+               "motor.mX since firmware 2022.12; a log of firmware 2022.09 or earlier without m*_pwm "
+               "holds the mixer's command there: give --motor-signal command")
+        notes.append(f"m*_cmd read as the PWM after battery compensation: {why}")
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.01
     spinning = np.isfinite(cmd) & (cmd > 0)
     """Per motor and row: the motor runs (its thrust counts for the current)."""
@@ -667,9 +664,7 @@ def identify(paths: Sequence[str | Path], opts: IdentifyOptions = IdentifyOption
                                    + (" — at the grid's edge: not determined" if edge else "")}
     e_base = None
     if opts.baseline:
-        base_opts = IdentifyOptions(fit=("motor_eff",), fw_release=opts.fw_release, prop=opts.prop,
-                                    motor_signal=opts.motor_signal, pwm_bits=opts.pwm_bits,
-                                    window_s=opts.window_s, min_z_m=opts.min_z_m)
+        base_opts = dataclasses.replace(opts, fit=("motor_eff",), baseline=())  # read as the flights are
         e_base = fit_efficiency_mass(window_stats([load_flight(p, base_opts) for p in opts.baseline]))[0]
     flights_out = []
     for k, f in enumerate(flights):

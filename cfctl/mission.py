@@ -457,7 +457,6 @@ class PlacedMission(Mission):
                          yaw=r.yaw + self.rotate_rad, yaw_rate=r.yaw_rate, yaw_acc=r.yaw_acc)
 
 
-
 def placed(mission: Mission, vehicle: SwarmVehicle) -> PlacedMission:
     """``mission`` as ``vehicle`` flies it (its formation transform)."""
     return PlacedMission(mission.path, mission.spec, mission.pieces, tuple(vehicle.offset),

@@ -41,7 +41,7 @@ from cfcore.errors import InputError
 from cfcore.link.registry import LinkTarget, parse_target
 from cfcore.link.telemetry import LogBlock, blocks_from_periods, telemetry_blocks
 from cfcore.units import G, rad
-from cfctl.flight import MAX_REST_S, FlightResult, Mode
+from cfctl.flight import MAX_REST_S, FlightResult, Mode, valid_rest_s
 from cfctl.flightlog import FlightLog, read_flight_log
 from cfctl.mission import Mission, load_mission, parse_mission
 from cfctl.params import default_params_path
@@ -446,7 +446,7 @@ def _recorded_rest(src: str, rest: object) -> float:
     was recorded flew none)."""
     if rest is None:
         return 0.0
-    if isinstance(rest, bool) or not isinstance(rest, (int, float)) or not 0.0 <= rest <= MAX_REST_S:
+    if not valid_rest_s(rest):
         raise InputError(src, "rest_s", f"not a rest of 0–{MAX_REST_S:g} s: {rest!r}")
     return float(rest)
 

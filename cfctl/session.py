@@ -21,7 +21,7 @@ from cfcore.errors import AbortKind, InputError, SafetyAbort
 from cfcore.link.registry import LinkTarget, parse_target
 from cfcore.link.telemetry import TELEMETRY_BLOCKS, LogBlock, block_periods
 from cfctl.controllers import HOST_CONTROLLERS, make_host_controller, params_summary
-from cfctl.flight import MAX_REST_S, FlightOptions, FlightResult, FlightRunner, Mode
+from cfctl.flight import MAX_REST_S, FlightOptions, FlightResult, FlightRunner, Mode, valid_rest_s
 from cfctl.mission import Mission
 from cfctl.params import LoadedParams
 
@@ -77,7 +77,7 @@ def plan_flight(mission: Mission, params: LoadedParams, params_path: Path, *,
     if not isinstance(target, LinkTarget):
         target = parse_target(target)
     notes = tuple(notes)
-    if not 0.0 <= rest_s <= MAX_REST_S:  # also NaN
+    if not valid_rest_s(rest_s):
         raise InputError("--rest", f"{rest_s}", f"the rest before arming must be 0–{MAX_REST_S:g} s")
     if Mode(mode) is Mode.ONBOARD and controller == "ftsmc":
         from cfcore.app.generator import validate
