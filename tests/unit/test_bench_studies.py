@@ -75,3 +75,36 @@ def test_calibration_loop_is_timed_and_converges():
     bf = _module("bench_fly")
     assert bf.calibration_loop() > 0.0  # and it reached its set point (it raises otherwise)
     assert set(bf.SPEED_FLOOR) == {"ideal", "flowdeck"} and bf.SPEED_FLOOR["flowdeck"] < bf.SPEED_FLOOR["ideal"]
+
+
+def test_constant_power_current_is_the_table_current_at_the_supply_voltage_it_was_measured_at():
+    vr = _module("voltage_residuals")
+    from cfcore.battery import CURRENT_TABLE, BatteryParams
+    from cfcore.units import G
+
+    p = BatteryParams(r_int=0.2, r1=0.0)
+    for k in (3, 6, 9):  # 17.3 g at 3.80 V, 41.7 g at 3.56 V, 57.9 g at 3.30 V
+        thrust_g, i_table = CURRENT_TABLE[k]
+        b = vr.ConstantPowerBattery(p, 1.0)
+        # the open-circuit voltage that leaves the table's supply voltage at the terminals
+        b.soc = vr.cb.soc_at_open_circuit_voltage(vr.SUPPLY_V[k] + 0.2 * i_table)
+        v = b.update(0.01, thrust_g * 1e-3 * G)
+        assert v == pytest.approx(vr.SUPPLY_V[k], abs=2e-3)
+        assert b.current_a == pytest.approx(i_table, rel=2e-3)
+    # below that voltage the same thrust draws more than the table says
+    b = vr.ConstantPowerBattery(p, 0.05)
+    b.update(0.01, CURRENT_TABLE[6][0] * 1e-3 * G)
+    assert b.vbat < vr.SUPPLY_V[6] and b.current_a > CURRENT_TABLE[6][1] + 0.1
+
+
+def test_the_real_motor_start_draws_a_pulse_the_table_current_does_not():
+    vr = _module("voltage_residuals")
+    bf = vr.bf
+    pad = bf.load_crazypad(Path(__file__).resolve().parents[2] / "data" / "crazypad")
+    c = vr.motor_start_currents(pad)
+    assert len(c) == 2 * len(pad)  # a take-off and a second one after the landing, per log
+    med = np.median(c, axis=0)
+    t_ms = (np.arange(c.shape[1]) - 1) * 10
+    peak = int(np.argmax(med))
+    assert 20 <= t_ms[peak] <= 100 and med[peak] > 0.5  # docs/model.md §1.8: ≈ 1.2 A at 50 ms
+    assert abs(float(np.median(med[t_ms >= 300]))) < 0.3  # gone within 0.3 s
