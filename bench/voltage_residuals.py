@@ -10,7 +10,9 @@ on flights its vehicle file was not fitted on, printed as tables (docs/model.md 
    minus the SITL battery's (`bench/battery_fit.py`'s drive: the logged PWM through the motor model,
    the airframe's vehicle file) over the first 0.6 s of every motor start, as the extra current
    it implies (÷ the file's R0): median and quartiles over the starts. The table current follows
-   the command at once; a brushed motor spinning up from rest draws more (no back-EMF yet).
+   the command at once; a brushed motor spinning up from rest draws more (no back-EMF yet). Then
+   that pulse (peak and decay, `StartPulseBattery`) with the voltage reported one 10 ms sample
+   late, fitted on the logs' training half (`bench/battery_fit.py` `split`) and judged on the other.
 2. **The take-off's share of a replay's error** (Crăciun). Per held-out flight, the RMSE over
    0–3 s after motor start and after, of the battery driven by the thrust the real path needed
    (`bench/battery_fit.py`) and of ``cfctl replay`` (the SITL flying the replayed mission with
@@ -66,6 +68,13 @@ def vehicle_params(group: str):
     return vehicle_config(validation.VEHICLES / f"{group}.yaml").model
 
 
+def fitted_on_its_file(f: bf.Flight) -> bool:
+    """Whether the vehicle file of ``f``'s pack or airframe was fitted on it (`validation.fitted_on`:
+    ``flight 7`` is ``craciun_7`` there, ``normal_flight/E8_log01`` is ``normal_flight-E8_log01``)."""
+    name = f"craciun_{f.name.split()[-1]}" if f.name.startswith("flight ") else f.name.replace("/", "-")
+    return name in validation.fitted_on(validation.VEHICLES / f"{f.group}.yaml")
+
+
 # --- 1. motor start ----------------------------------------------------------------------------
 def motor_start_currents(flights: list[bf.Flight]) -> np.ndarray:
     """(starts, samples): the extra current [A] the real voltage implies over the SITL battery's,
@@ -96,9 +105,77 @@ def motor_start_error_share(flights: list[bf.Flight], window_s: float = 0.2) -> 
     return out
 
 
+class StartPulseBattery(cb.Battery):
+    """`cfcore.battery.Battery` with a spin-up current: ``peak_a`` at each motor start from rest
+    (total thrust 0 → > 0), decaying with ``tau_s``."""
+
+    __slots__ = ("peak_a", "tau_s", "_spin", "_off", "_base_extra")
+
+    def __init__(self, p: cb.BatteryParams, soc0: float, peak_a: float, tau_s: float) -> None:
+        super().__init__(p, soc0)
+        self.peak_a, self.tau_s = peak_a, tau_s
+        self._spin, self._off, self._base_extra = 0.0, True, p.extra_current
+
+    def update(self, dt_s: float, total_thrust_n: float) -> float:
+        if total_thrust_n > 0.0 and self._off:
+            self._spin = self.peak_a
+        self._off = total_thrust_n <= 0.0
+        self._extra_a = self._base_extra + self._spin
+        v = super().update(dt_s, total_thrust_n)
+        self._spin *= math.exp(-dt_s / self.tau_s)
+        return v
+
+
+def simulate_start_pulse(f: bf.Flight, params, peak_a: float, tau_s: float, lag: int) -> np.ndarray:
+    """The measured V_bat of ``f`` with a start pulse, reported ``lag`` samples late."""
+    p = battery_params(bf._rule(params).for_flight(f))
+    b = StartPulseBattery(p, cb.soc_from_rest_voltage(f.v_rest, p), peak_a, tau_s)
+    v = np.fromiter((b.update(bf.DT_S, x) for x in f.thrust_n.tolist()), float, len(f.thrust_n))
+    return np.concatenate([np.full(lag, v[0]), v[:len(v) - lag]]) if lag else v
+
+
+def start_pulse_fit(pad: list[bf.Flight], craciun: list[bf.Flight]) -> dict:
+    """The pulse (peak, τ) with a one-sample lag fitted on the CrazyPAD logs the airframes' files
+    were fitted on (their batteries held), and on the others the median RMSE without either, with
+    the lag alone and with both; on the Crăciun flights their pack files were not fitted on,
+    without and with the pulse (their motor start is read from the voltage itself, so no lag)."""
+    train = [f for f in pad if fitted_on_its_file(f)]
+    held = [f for f in pad if not fitted_on_its_file(f)]
+
+    def errors(fl: list[bf.Flight], peak: float, tau: float, lag: int) -> list[np.ndarray]:
+        out = []
+        for f in fl:
+            sim = simulate_start_pulse(f, vehicle_params(f.group), peak, tau, lag)
+            d = (sim - f.v)[f.t >= f.t_motor_s]
+            out.append(d / math.sqrt(len(d)))
+        return out
+
+    theta, _c, _it = levenberg_marquardt(lambda th: errors(train, math.exp(th[0]), math.exp(th[1]), 1),
+                                         np.log([1.0, 0.06]))
+    peak, tau = (float(math.exp(x)) for x in theta)
+
+    def med(fl: list[bf.Flight], pk: float, lag: int) -> float:
+        return float(np.median([math.sqrt(float(r @ r)) for r in errors(fl, pk, tau, lag)]))
+
+    held20 = [f for f in craciun if not fitted_on_its_file(f)]
+    return {"peak_a": peak, "tau_s": tau, "train": len(train), "held": len(held),
+            "cf21": {"neither": med(held, 0.0, 0), "lag": med(held, 0.0, 1), "both": med(held, peak, 1)},
+            "cf20_held": len(held20), "cf20": {"neither": med(held20, 0.0, 0), "pulse": med(held20, peak, 0)}}
+
+
+def print_start_pulse(r: dict) -> None:
+    print(f"\nStart pulse fitted on the {r['train']} CrazyPAD logs of the files' fits (one-sample lag): "
+          f"peak {r['peak_a']:.2f} A, τ {r['tau_s'] * 1e3:.0f} ms. Held-out median vbat RMSE, "
+          f"CrazyPAD ({r['held']}): neither {r['cf21']['neither']:.4f} V, "
+          f"lag alone {r['cf21']['lag']:.4f} V, "
+          f"pulse + lag {r['cf21']['both']:.4f} V; "
+          f"Crăciun ({r['cf20_held']}): none {r['cf20']['neither']:.4f} V, pulse {r['cf20']['pulse']:.4f} V")
+
+
 def print_motor_start(c: np.ndarray, flights: int) -> None:
     k = int(round(START_STEP_S / bf.DT_S))
-    print(f"\n1. Motor start, CrazyPAD: {len(c)} motor starts in {flights} logs; extra current "
+    print(f"\n1. Motor start, CrazyPAD: {len(c)} motor starts in the {flights} logs their files were not "
+          "fitted on; extra current "
           "(real − simulated voltage) / −R0 [A]\n")
     print("| after motor start [ms] | median | quartiles |\n| --- | --- | --- |")
     for j in range(0, c.shape[1], k):
@@ -282,11 +359,13 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     pad = bf.load_crazypad(args.crazypad)
-    print_motor_start(motor_start_currents(pad), len(pad))
-    share = motor_start_error_share(pad)
+    pad_held = [f for f in pad if not fitted_on_its_file(f)]
+    print_motor_start(motor_start_currents(pad_held), len(pad_held))
+    share = motor_start_error_share(pad_held)
     q1, med, q3 = np.percentile(share, [25, 50, 75])
     print(f"share of a log's squared voltage error in the 0.2 s after its motor starts: median {med:.0%}, "
           f"quartiles {q1:.0%}, {q3:.0%}")
+    print_start_pulse(start_pulse_fit(pad, bf.load_flights(args.craciun)))
     with tempfile.TemporaryDirectory() as tmp:
         print_takeoff(takeoff_share(args.craciun, Path(tmp)))
     flights = bf.load_flights(args.craciun)

@@ -108,3 +108,20 @@ def test_the_real_motor_start_draws_a_pulse_the_table_current_does_not():
     peak = int(np.argmax(med))
     assert 20 <= t_ms[peak] <= 100 and med[peak] > 0.5  # docs/model.md §1.8: ≈ 1.2 A at 50 ms
     assert abs(float(np.median(med[t_ms >= 300]))) < 0.3  # gone within 0.3 s
+
+
+def test_the_start_pulse_battery_is_the_model_without_a_pulse_and_adds_its_current_at_a_start():
+    vr = _module("voltage_residuals")
+    from cfcore.battery import Battery, BatteryParams
+
+    p = BatteryParams()
+    thrust = [0.0] * 5 + [0.3] * 40 + [0.0] * 5 + [0.3] * 10
+    plain = Battery(p, 0.8)
+    none, pulse = vr.StartPulseBattery(p, 0.8, 0.0, 0.1), vr.StartPulseBattery(p, 0.8, 1.0, 0.05)
+    a = [plain.update(0.01, x) for x in thrust]
+    assert [none.update(0.01, x) for x in thrust] == a
+    c = [pulse.update(0.01, x) for x in thrust]
+    for start in (5, 50):  # each start from rest: R0 · 1 A at once, then decaying
+        step = p.r_int * 1.0 + (1 - np.exp(-0.01 / p.tau1)) * p.r1
+        assert a[start] - c[start] == pytest.approx(step, rel=0.05)
+    assert a[44] - c[44] < 0.01 * (a[5] - c[5]) + 5e-4  # 0.39 s = 8 τ later: the pulse is gone
