@@ -10,9 +10,12 @@ polarisation RC branch, coulomb counting (docs/model.md §1.7, §1.8).
     V_bat = V_oc(SoC^γ) − R0·I − v1                           (V_oc: the firmware's charge table;
                                                               γ warps its charge axis)
 
-V_bat is what the firmware measures as ``pm.vbat`` and what the motors get (duty × V_bat). With
-R1 = 0, I_extra = 0 and γ = 1 this is the ohmic model V_oc − R·I. The RC branch is stepped exactly
-for a held current (zero-order hold): v1 ← a·v1 + (1 − a)·R1·I, a = e^(−dt/τ1).
+The thrust is what the motor commands make at steady state (the simulator's
+`Motors.commanded_thrust`; the logged PWM's, where a fit has it): the current follows the PWM at
+once, not the rotors' lag. V_bat is what the firmware measures as ``pm.vbat`` and what the motors
+get (duty × V_bat). With R1 = 0, I_extra = 0 and γ = 1 this is the ohmic model V_oc − R·I. The
+RC branch is stepped exactly for a held current (zero-order hold): v1 ← a·v1 + (1 − a)·R1·I,
+a = e^(−dt/τ1).
 
 The simulator steps this model (`sitl.battery`) and ``cfctl identify`` fits it
 (`cfcore.battery_fit`): one model, so a fitted vehicle flies the battery it was fitted with.

@@ -2,9 +2,9 @@
 with the simulator's own battery model (`cfcore.battery`, `cfcore.battery_fit`).
 
 Per log, on the power-management grid (10 ms): ``vbat_v`` interpolated, the total thrust held from
-the last row — the per-motor thrust identify already reads from ``m*_pwm``/``m*_cmd`` (0 with the
-motors off) through the motors' lag (the CF2's 0.07 s, which the real logs' τ fit does not
-contradict), or, where no motor command is logged, the thrust the path needed at a mass the user
+the last row — the static thrust identify already reads from ``m*_pwm``/``m*_cmd`` (0 with the
+motors off; the current follows the PWM at once, not the rotors' lag, as the simulator's does:
+docs/model.md §1.8), or, where no motor command is logged, the thrust the path needed at a mass the user
 states (``--mass``; the current is then known only up to that mass). The pack's charge at the start
 is the one its rest voltage reads (the rows before motor start: at least `MIN_REST_S` of them).
 R0, R1, τ1 and the charge-axis warp γ are fitted (the capacity only when asked: it runs along a
@@ -28,9 +28,7 @@ from cfcore.battery_fit import (
     motor_start_index,
     thrust_demand,
 )
-from cfcore.airframe import CF2
 from cfcore.errors import InputError
-from cfcore.powertrain import first_order_lag
 
 BATTERY_KEYS = ("r_int", "r1", "tau1", "soc_exponent", "capacity_mah")
 """Battery parameters identify can fit (vehicle-file / ``sitl://`` option names)."""
@@ -55,11 +53,9 @@ def _held(t: np.ndarray, x: np.ndarray, grid: np.ndarray) -> np.ndarray:
 
 
 def battery_trace(path: str, t: np.ndarray, vbat: np.ndarray, motor_thrust_n: np.ndarray | None,
-                  pos: np.ndarray | None, mass_kg: float | None, asked: Sequence[str],
-                  motor_tau_s: float = CF2.motor_tau_s) -> VoltageTrace:
-    """One log on the 10 ms grid. ``motor_thrust_n``: total thrust per row from the logged motor
-    signals (None when none is logged), its static thrust, taken through the motors' first-order
-    lag ``motor_tau_s``; ``pos`` (n, 3) the path, for the thrust it needed at
+                  pos: np.ndarray | None, mass_kg: float | None, asked: Sequence[str]) -> VoltageTrace:
+    """One log on the 10 ms grid. ``motor_thrust_n``: total static thrust per row of the logged
+    motor signals (None when none is logged); ``pos`` (n, 3) the path, for the thrust it needed at
     ``mass_kg``. `InputError` naming the parameters for a log that cannot serve the fit."""
     what = ", ".join(asked)
     ok = np.isfinite(vbat) & np.isfinite(t)
@@ -69,9 +65,7 @@ def battery_trace(path: str, t: np.ndarray, vbat: np.ndarray, motor_thrust_n: np
     grid = _grid(t)
     v = np.interp(grid, t, vbat)
     if motor_thrust_n is not None:
-        # the current follows the spinning rotors, not the command: through the motors' lag
-        thrust = np.asarray(first_order_lag(_held(t, np.nan_to_num(motor_thrust_n[ok]), grid), PM_PERIOD_S,
-                                            motor_tau_s, 0.0))
+        thrust = _held(t, np.nan_to_num(motor_thrust_n[ok]), grid)
         on = np.flatnonzero(thrust > 0.0)
         i0 = int(on[0]) if len(on) else None
     else:

@@ -152,6 +152,13 @@ class Motors:
         self.my = a * (f2 + f3 - f1 - f4)
         self.mz = self._k * (f2 + f4 - f1 - f3)
 
+    def commanded_thrust(self) -> float:
+        """Σ of the four static thrusts [N]: what the present PWM makes at steady state, the load
+        the battery's current follows. A PWM-driven brushed motor draws its current at the
+        command (at spin-up it draws more, with no back-EMF yet), not after the rotor's lag:
+        the real voltage falls with the logged PWM, not with the thrust (docs/model.md §1.8)."""
+        return self.ss1 + self.ss2 + self.ss3 + self.ss4
+
     def rotor_speed_sum(self) -> float:
         """Σω_i [rad/s] of the four rotors, ω_i = √(f_i / kf) with kf at hover (docs/model.md §1.4(c))."""
         s = math.sqrt

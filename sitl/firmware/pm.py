@@ -1,6 +1,7 @@
 """Power management (FW ``pm_stm32f4.c``): battery voltage measurement, charge level, low power.
 
-Runs every 10 ms: draws the present motor load from the `Battery`, feeds the new terminal
+Runs every 10 ms: draws the present motor load (the thrust the motors' PWM makes at steady state,
+`sitl.motors.Motors.commanded_thrust`) from the `Battery`, feeds the new terminal
 voltage to the motors (physics) and to ``pm.vbat`` (firmware). ``pm.state`` becomes 3 (low
 power) after ``pm.lowVoltage`` has been undercut for 5 s; it only signals — no automatic landing.
 """

@@ -193,7 +193,7 @@ class Firmware:
         est = self.estimator
         if now % PM_PERIOD_MS == 0:
             motors = self.motors
-            motors.set_vbat(self.pm.update(now, motors.u1))
+            motors.set_vbat(self.pm.update(now, motors.commanded_thrust()))
             if sup.can_fly:
                 self.hl.update()
             else:
