@@ -46,7 +46,7 @@ from cfcore import battery as cb  # noqa: E402
 from cfcore.battery_fit import levenberg_marquardt  # noqa: E402
 from cfcore.units import grams_force  # noqa: E402
 from cfctl.replay import LIFTOFF_M, fly_replay, motors_on, plan_replay  # noqa: E402
-from cfctl.replay_metrics import LOW_VOLTAGE_V, MEAN_WINDOW_S, median_abs, rmse, vbat_metrics  # noqa: E402
+from cfctl.replay_metrics import LOW_VOLTAGE_V, median_abs, rmse, trailing_means, vbat_metrics  # noqa: E402
 from sitl.battery import battery_params  # noqa: E402
 from sitl.vehicle_file import vehicle_config  # noqa: E402
 
@@ -126,11 +126,17 @@ class StartPulseBattery(cb.Battery):
         return v
 
 
+def simulate_with(battery, f: bf.Flight, params, *extra) -> np.ndarray:
+    """V_bat per sample of ``f`` with a `cfcore.battery.Battery` subclass ``battery`` (its
+    arguments after the charge: ``extra``), as `bench/battery_fit.py` `simulate` drives the model."""
+    p = battery_params(bf._rule(params).for_flight(f))
+    b = battery(p, cb.soc_from_rest_voltage(f.v_rest, p), *extra)
+    return np.fromiter((b.update(bf.DT_S, x) for x in f.thrust_n.tolist()), float, len(f.thrust_n))
+
+
 def simulate_start_pulse(f: bf.Flight, params, peak_a: float, tau_s: float, lag: int) -> np.ndarray:
     """The measured V_bat of ``f`` with a start pulse, reported ``lag`` samples late."""
-    p = battery_params(bf._rule(params).for_flight(f))
-    b = StartPulseBattery(p, cb.soc_from_rest_voltage(f.v_rest, p), peak_a, tau_s)
-    v = np.fromiter((b.update(bf.DT_S, x) for x in f.thrust_n.tolist()), float, len(f.thrust_n))
+    v = simulate_with(StartPulseBattery, f, params, peak_a, tau_s)
     return np.concatenate([np.full(lag, v[0]), v[:len(v) - lag]]) if lag else v
 
 
@@ -250,9 +256,7 @@ def print_takeoff(rows: list[dict]) -> None:
 
 def time_near_low_voltage(f: bf.Flight) -> float:
     """Seconds in flight the trailing 1 s mean spends within `NEAR_LOW_V` of 3.2 V."""
-    n = int(round(MEAN_WINDOW_S / bf.DT_S))
-    flying = f.v[f.t >= f.t_motor_s]
-    mean = np.convolve(flying, np.ones(n) / n, mode="valid")
+    _ends, mean = trailing_means(f.t, f.v, f.t_motor_s)
     return float(np.sum(np.abs(mean - LOW_VOLTAGE_V) <= NEAR_LOW_V) * bf.DT_S)
 
 
@@ -290,9 +294,7 @@ class ConstantPowerBattery(cb.Battery):
 
 
 def simulate_constant_power(f: bf.Flight, params) -> np.ndarray:
-    p = battery_params(bf._rule(params).for_flight(f))
-    b = ConstantPowerBattery(p, cb.soc_from_rest_voltage(f.v_rest, p))
-    return np.fromiter((b.update(bf.DT_S, x) for x in f.thrust_n.tolist()), float, len(f.thrust_n))
+    return simulate_with(ConstantPowerBattery, f, params)
 
 
 def constant_power_fit(flights: list[bf.Flight]) -> dict[str, dict]:

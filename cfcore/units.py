@@ -60,6 +60,11 @@ def grams_force(x_n: float) -> float:
     return x_n / G * 1000.0
 
 
+def newtons(x_gf: float) -> float:
+    """Grams-force to newtons (the inverse of `grams_force`)."""
+    return x_gf / 1000.0 * G
+
+
 def volts(x_mv: float) -> float:
     """Millivolts to volts (``pm.vbatMV``)."""
     return x_mv / 1000.0

@@ -39,20 +39,26 @@ def end_voltage(t: np.ndarray, v: np.ndarray) -> float:
     return float(np.mean(v[t >= t[-1] - END_WINDOW_S]))
 
 
-def low_voltage_time(t: np.ndarray, v: np.ndarray, t_motor_s: float,
-                     threshold_v: float = LOW_VOLTAGE_V) -> float | None:
-    """First time after motor start [s from motor start] at which the trailing `MEAN_WINDOW_S`
-    mean is below ``threshold_v``; None if it never is."""
+def trailing_means(t: np.ndarray, v: np.ndarray, t_motor_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """The trailing `MEAN_WINDOW_S` means of ``v`` from motor start on: (the time each window ends
+    at, its mean); both empty for a flight shorter than one window."""
     dt = float(np.median(np.diff(t)))
     n = max(1, int(round(MEAN_WINDOW_S / dt)))
     on = t >= t_motor_s
     tv, vv = t[on], v[on]
     if len(vv) < n:
-        return None
+        return np.zeros(0), np.zeros(0)
     c = np.cumsum(np.concatenate(([0.0], vv)))
-    mean = (c[n:] - c[:-n]) / n  # mean[k] = mean of vv[k : k + n], ending at tv[k + n - 1]
+    return tv[n - 1:], (c[n:] - c[:-n]) / n  # mean[k] = mean of vv[k : k + n], ending at tv[k + n - 1]
+
+
+def low_voltage_time(t: np.ndarray, v: np.ndarray, t_motor_s: float,
+                     threshold_v: float = LOW_VOLTAGE_V) -> float | None:
+    """First time after motor start [s from motor start] at which the trailing `MEAN_WINDOW_S`
+    mean is below ``threshold_v``; None if it never is."""
+    ends, mean = trailing_means(t, v, t_motor_s)
     below = np.nonzero(mean < threshold_v)[0]
-    return None if len(below) == 0 else float(tv[below[0] + n - 1] - t_motor_s)
+    return None if len(below) == 0 else float(ends[below[0]] - t_motor_s)
 
 
 RECOVERY_SETTLE_S = 0.2

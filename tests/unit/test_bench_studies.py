@@ -80,7 +80,7 @@ def test_calibration_loop_is_timed_and_converges():
 def test_constant_power_current_is_the_table_current_at_the_supply_voltage_it_was_measured_at():
     vr = _module("voltage_residuals")
     from cfcore.battery import CURRENT_TABLE, BatteryParams
-    from cfcore.units import G
+    from cfcore.units import newtons
 
     p = BatteryParams(r_int=0.2, r1=0.0)
     for k in (3, 6, 9):  # 17.3 g at 3.80 V, 41.7 g at 3.56 V, 57.9 g at 3.30 V
@@ -88,12 +88,12 @@ def test_constant_power_current_is_the_table_current_at_the_supply_voltage_it_wa
         b = vr.ConstantPowerBattery(p, 1.0)
         # the open-circuit voltage that leaves the table's supply voltage at the terminals
         b.soc = vr.cb.soc_at_open_circuit_voltage(vr.SUPPLY_V[k] + 0.2 * i_table)
-        v = b.update(0.01, thrust_g * 1e-3 * G)
+        v = b.update(0.01, newtons(thrust_g))
         assert v == pytest.approx(vr.SUPPLY_V[k], abs=2e-3)
         assert b.current_a == pytest.approx(i_table, rel=2e-3)
     # below that voltage the same thrust draws more than the table says
     b = vr.ConstantPowerBattery(p, 0.05)
-    b.update(0.01, CURRENT_TABLE[6][0] * 1e-3 * G)
+    b.update(0.01, newtons(CURRENT_TABLE[6][0]))
     assert b.vbat < vr.SUPPLY_V[6] and b.current_a > CURRENT_TABLE[6][1] + 0.1
 
 
